@@ -1,0 +1,2 @@
+"""washout: motion cueing for flight simulators."""
+__version__ = "0.1.0"

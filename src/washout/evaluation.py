@@ -1,0 +1,122 @@
+"""Metrics: how far the simulator pilot's sensations are from the aircraft pilot's.
+
+Per sensed axis (fx, fy, fz, p, q, r): RMS and integrated absolute perception error, Pearson
+correlation, largest absolute error and the false-cue fraction. Per cabin DoF: largest
+displacement, velocity and acceleration, and whether the platform envelope held. And the
+reference paper's objective (eq. 19).
+
+Sensed specific force is compared as a deviation from what 1 g at rest is sensed as, so the
+thresholds apply to the felt change, not to gravity itself.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .motion import CabinTrajectory
+from .perception.vestibular import AXES, VestibularModel
+from .platform.limits import PlatformLimits
+from .units import G_MPS2
+
+
+def _pearson(a: np.ndarray, b: np.ndarray) -> float:
+    sa, sb = np.std(a), np.std(b)
+    scale = max(np.max(np.abs(a)), np.max(np.abs(b)), 1e-300)
+    if sa <= 1e-12 * scale or sb <= 1e-12 * scale:
+        return math.nan
+    return float(np.clip(np.corrcoef(a, b)[0, 1], -1.0, 1.0))
+
+
+def false_cue_mask(sim: np.ndarray, ac: np.ndarray, threshold: float) -> np.ndarray:
+    """Samples where the simulator cue is felt (|sim| > threshold) but wrong.
+
+    Wrong means the aircraft's sensed signal is below threshold, or has the opposite sign.
+    """
+    felt = np.abs(sim) > threshold
+    return felt & ((np.abs(ac) <= threshold) | (np.sign(sim) != np.sign(ac)))
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Perception and platform-usage metrics of one run; ``to_dict()`` is JSON-safe.
+
+    ``correlation`` is NaN (``null`` in JSON) where an axis carries no signal.
+    """
+
+    perception: dict = field(default_factory=dict)
+    platform: dict = field(default_factory=dict)
+    envelope_ok: bool = True
+    objective: float = 0.0
+
+    def to_dict(self) -> dict:
+        def clean(v):
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, float) and not math.isfinite(v):
+                return None
+            return v
+
+        return clean({"perception": self.perception, "platform": self.platform,
+                      "envelope_ok": self.envelope_ok, "objective": self.objective})
+
+
+def sensed_deviation(sensed: np.ndarray, vestibular: VestibularModel, g: float = G_MPS2) -> np.ndarray:
+    """Sensed signals (n, 6) less the sensation of 1 g at rest (only fz changes)."""
+    out = np.array(sensed, float, copy=True)
+    kz = vestibular.otolith[2].K
+    out[:, 2] -= kz * (-g)
+    return out
+
+
+def perception_metrics(t: np.ndarray, sensed_ac: np.ndarray, sensed_sim: np.ndarray,
+                       vestibular: VestibularModel) -> dict:
+    """Per-axis perception metrics (see module docstring)."""
+    dt = float(t[1] - t[0])
+    ac = sensed_deviation(sensed_ac, vestibular)
+    sim = sensed_deviation(sensed_sim, vestibular)
+    out = {}
+    for i, axis in enumerate(AXES):
+        e = sim[:, i] - ac[:, i]
+        th = vestibular.thresholds[i]
+        out[axis] = {
+            "rmse": float(np.sqrt(np.mean(e * e))),
+            "iae": float(np.sum(np.abs(e)) * dt),
+            "correlation": _pearson(ac[:, i], sim[:, i]),
+            "max_abs_error": float(np.max(np.abs(e))),
+            "false_cue_fraction": float(np.mean(false_cue_mask(sim[:, i], ac[:, i], th))),
+            "threshold": th,
+        }
+    return out
+
+
+def paper_objective(t: np.ndarray, cabin: CabinTrajectory, sensed_ac: np.ndarray,
+                    sensed_sim: np.ndarray, z0: float = 0.0) -> float:
+    """The reference paper's eq. 19: integral of |z_sim - z0| + |p_ac - p_sim| dt.
+
+    ``p`` is the vector of the six sensed signals and |.| the sum of absolute values of its
+    components, all in SI (m, m/s^2, rad/s), as the paper adds them.
+    """
+    dt = float(t[1] - t[0])
+    return float((np.sum(np.abs(cabin.pose[:, 2] - z0)) + np.sum(np.abs(sensed_ac - sensed_sim))) * dt)
+
+
+def evaluate(t: np.ndarray, sensed_ac: np.ndarray, sensed_sim: np.ndarray, cabin: CabinTrajectory,
+             limits: PlatformLimits, vestibular: VestibularModel) -> Metrics:
+    """All metrics of a run.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+    sensed_ac, sensed_sim : ndarray, shape (n, 6)
+        Sensed fx, fy, fz, p, q, r of the aircraft pilot and of the simulator pilot.
+    cabin : CabinTrajectory
+        The cabin motion that produced ``sensed_sim``.
+    limits : PlatformLimits
+        The envelope to check against.
+    vestibular : VestibularModel
+    """
+    rep = limits.check(cabin)
+    return Metrics(perception_metrics(t, sensed_ac, sensed_sim, vestibular), rep.per_dof, rep.ok,
+                   paper_objective(t, cabin, sensed_ac, sensed_sim))

@@ -1,0 +1,123 @@
+"""Platform limits: the Cartesian envelope of the cabin around its neutral pose.
+
+The cueing algorithms are tuned to keep the cabin inside a :class:`PlatformLimits`. The
+default is a placeholder sized like a large serial-robot simulator; a real platform model
+(``washout.platform``) computes its own from kinematics and joint limits.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..motion import DOF_NAMES, CabinTrajectory
+from ..units import DEG
+
+
+def _vec6(name: str, v) -> np.ndarray:
+    a = np.array(v, dtype=float).reshape(-1)
+    if a.size != 6:
+        raise ConfigError(f"platform limits '{name}' needs 6 values ({', '.join(DOF_NAMES)}), got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"platform limits '{name}' has a non-finite value: {a.tolist()}")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class PlatformLimits:
+    """Per-DoF limits of the cabin pose around neutral.
+
+    Parameters
+    ----------
+    pose_min, pose_max : array_like, shape (6,)
+        Reachable displacement, x y z in m then roll pitch yaw in rad; ``pose_min < 0 < pose_max``.
+    vel_max : array_like, shape (6,)
+        Largest speed per DoF, m/s and rad/s.
+    acc_max : array_like, shape (6,)
+        Largest acceleration per DoF, m/s^2 and rad/s^2.
+    source : str
+        Where the numbers come from.
+    """
+
+    pose_min: np.ndarray
+    pose_max: np.ndarray
+    vel_max: np.ndarray
+    acc_max: np.ndarray
+    source: str = "placeholder"
+
+    def __post_init__(self) -> None:
+        for name in ("pose_min", "pose_max", "vel_max", "acc_max"):
+            object.__setattr__(self, name, _vec6(name, getattr(self, name)))
+        if np.any(self.pose_min >= 0) or np.any(self.pose_max <= 0):
+            raise ConfigError("platform limits need pose_min < 0 < pose_max on every DoF, got "
+                              f"pose_min={self.pose_min.tolist()}, pose_max={self.pose_max.tolist()}")
+        if np.any(self.vel_max <= 0) or np.any(self.acc_max <= 0):
+            raise ConfigError("platform limits vel_max and acc_max must be positive")
+
+    @classmethod
+    def symmetric(cls, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray, source: str = "") -> PlatformLimits:
+        pose = np.asarray(pose, float)
+        return cls(-pose, pose, vel, acc, source)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> PlatformLimits:
+        """Build from a mapping with keys pose_min, pose_max, vel_max, acc_max (SI), source."""
+        allowed = {"pose_min", "pose_max", "vel_max", "acc_max", "source"}
+        unknown = set(d) - allowed
+        if unknown:
+            raise ConfigError(f"unknown platform-limits key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        missing = allowed - {"source"} - set(d)
+        if missing:
+            raise ConfigError(f"platform limits missing key(s) {sorted(missing)}")
+        return cls(d["pose_min"], d["pose_max"], d["vel_max"], d["acc_max"], d.get("source", "user"))
+
+    def to_dict(self) -> dict:
+        return {"pose_min": self.pose_min.tolist(), "pose_max": self.pose_max.tolist(),
+                "vel_max": self.vel_max.tolist(), "acc_max": self.acc_max.tolist(), "source": self.source}
+
+    @property
+    def half_range(self) -> np.ndarray:
+        """Smaller of |pose_min| and pose_max per DoF."""
+        return np.minimum(-self.pose_min, self.pose_max)
+
+    def check(self, traj: CabinTrajectory, tol: float = 1e-9) -> EnvelopeReport:
+        """Per-DoF usage of a trajectory against these limits."""
+        pose, vel, acc = traj.pose, traj.vel, traj.acc
+        per = {}
+        for j, name in enumerate(DOF_NAMES):
+            per[name] = {
+                "max_abs": float(np.max(np.abs(pose[:, j]))),
+                "min": float(np.min(pose[:, j])),
+                "max": float(np.max(pose[:, j])),
+                "max_abs_velocity": float(np.max(np.abs(vel[:, j]))),
+                "max_abs_acceleration": float(np.max(np.abs(acc[:, j]))),
+                "pose_ok": bool(np.all(pose[:, j] >= self.pose_min[j] - tol) and np.all(pose[:, j] <= self.pose_max[j] + tol)),
+                "velocity_ok": bool(np.all(np.abs(vel[:, j]) <= self.vel_max[j] + tol)),
+                "acceleration_ok": bool(np.all(np.abs(acc[:, j]) <= self.acc_max[j] + tol)),
+            }
+        ok = all(v["pose_ok"] and v["velocity_ok"] and v["acceleration_ok"] for v in per.values())
+        return EnvelopeReport(per, ok)
+
+
+@dataclass(frozen=True)
+class EnvelopeReport:
+    """Per-DoF platform usage and whether every limit held."""
+
+    per_dof: dict = field(default_factory=dict)
+    ok: bool = True
+
+
+def default_limits() -> PlatformLimits:
+    """Placeholder envelope of a large serial-robot simulator cabin (about +-0.6 m, +-25 deg).
+
+    Superseded by a platform model's computed envelope where one is chosen.
+    """
+    return PlatformLimits(
+        pose_min=[-0.6, -0.6, -0.4, -25 * DEG, -25 * DEG, -30 * DEG],
+        pose_max=[0.6, 0.6, 0.4, 25 * DEG, 25 * DEG, 30 * DEG],
+        vel_max=[1.0, 1.0, 0.8, 40 * DEG, 40 * DEG, 40 * DEG],
+        acc_max=[6.0, 6.0, 6.0, 300 * DEG, 300 * DEG, 300 * DEG],
+        source="placeholder envelope (washout.platform.limits.default_limits)",
+    )

@@ -1,0 +1,49 @@
+"""Unit conversions, in one place.
+
+Inside the package everything is SI (m, s, rad, m/s^2, rad/s). Degrees, millimetres, feet,
+knots and g appear only at I/O edges, and those edges convert through these constants.
+"""
+from __future__ import annotations
+
+import math
+
+G0_MPS2 = 9.80665
+"""Standard gravity (m/s^2)."""
+
+G_MPS2 = 9.81
+"""Gravity used by the cueing models (m/s^2), as in the reference sheet."""
+
+DEG = math.pi / 180.0
+"""One degree in radians."""
+
+FT = 0.3048
+"""One foot in metres."""
+
+KT = 1852.0 / 3600.0
+"""One knot in m/s."""
+
+MM = 1e-3
+"""One millimetre in metres."""
+
+# factor to SI for each unit name accepted in user mapping files
+TO_SI: dict[str, float] = {
+    "m": 1.0, "mm": MM, "ft": FT,
+    "s": 1.0, "ms": 1e-3,
+    "mps": 1.0, "m/s": 1.0, "fps": FT, "ft/s": FT, "kt": KT, "kts": KT, "kmh": 1000.0 / 3600.0,
+    "mps2": 1.0, "m/s^2": 1.0, "m/s2": 1.0, "fps2": FT, "ft/s^2": FT, "ft/s2": FT,
+    "g": G0_MPS2,
+    "rad": 1.0, "deg": DEG,
+    "radps": 1.0, "rad/s": 1.0, "degps": DEG, "deg/s": DEG,
+    "1": 1.0, "": 1.0,
+}
+
+
+def to_si(unit: str) -> float:
+    """Return the factor that converts a value in ``unit`` to SI.
+
+    Raises
+    ------
+    KeyError
+        If the unit name is not known (callers turn it into a ConfigError naming the field).
+    """
+    return TO_SI[unit.strip().lower()]
