@@ -11,8 +11,10 @@ three forms that agree to rounding:
 Why written by hand: python-control's ``forced_response`` and scipy's ``dlsim`` loop over samples
 in Python (seconds for an hour at 100 Hz) and neither has a per-sample step with explicit
 state. ``run`` here diagonalises the discrete state matrix and runs each mode as a first-order
-recursion through ``scipy.signal.lfilter`` (C speed), falling back to the direct recursion when
-the eigenvectors are ill-conditioned.
+recursion through ``scipy.signal.lfilter`` (C speed). ``run`` works in Schur coordinates
+(a unitary change of state, triangular dynamics solved state by state through
+``scipy.signal.lfilter``), which stays accurate for repeated poles, and runs the blocks of a
+block-diagonal stack separately.
 
 Convention: x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k].
 """
@@ -24,9 +26,6 @@ import control
 import numpy as np
 from scipy import linalg, signal
 
-#: eigenvector condition number above which ``run`` uses the direct recursion
-MODAL_COND_LIMIT = 1e6
-
 
 @dataclass(frozen=True, eq=False)
 class DiscreteSS:
@@ -37,6 +36,9 @@ class DiscreteSS:
     C: np.ndarray
     D: np.ndarray
     dt: float
+    blocks: tuple = ()
+    """Independent sub-systems, if this system is their block-diagonal stack (batch runs
+    each on its own): tuples (system, input slice, output slice, state slice)."""
 
     @property
     def nstates(self) -> int:
@@ -52,7 +54,7 @@ class DiscreteSS:
 
 
 def discretize(sys: control.StateSpace | control.TransferFunction, dt: float,
-               method: str = "zoh") -> DiscreteSS:
+               method: str = "foh") -> DiscreteSS:
     """Discretise a continuous LTI system.
 
     Parameters
@@ -61,8 +63,10 @@ def discretize(sys: control.StateSpace | control.TransferFunction, dt: float,
         Continuous-time system (converted to state space).
     dt : float
         Sample time, s.
-    method : {'zoh', 'bilinear', 'foh'}
-        Discretisation method (scipy.signal.cont2discrete).
+    method : {'foh', 'zoh', 'bilinear'}
+        Discretisation method (scipy.signal.cont2discrete). The default, first-order hold,
+        treats the input as piecewise linear between samples, which is what a sampled smooth
+        motion signal is; it matches python-control's ``forced_response`` to rounding.
     """
     ss = control.ss(sys)
     A, B, C, D = (np.asarray(m, float) for m in (ss.A, ss.B, ss.C, ss.D))
@@ -76,14 +80,58 @@ def discretize(sys: control.StateSpace | control.TransferFunction, dt: float,
 def block_diag_ss(systems: list[DiscreteSS]) -> DiscreteSS:
     """Stack independent systems (inputs, states and outputs concatenated)."""
     dt = systems[0].dt
-    A = linalg.block_diag(*[s.A for s in systems]) if any(s.nstates for s in systems) else np.zeros((0, 0))
-    B = linalg.block_diag(*[s.B for s in systems])
-    C = linalg.block_diag(*[s.C for s in systems])
-    D = linalg.block_diag(*[s.D for s in systems])
     n = sum(s.nstates for s in systems)
-    B = B.reshape(n, -1) if n else np.zeros((0, sum(s.ninputs for s in systems)))
-    C = C.reshape(-1, n) if n else np.zeros((sum(s.noutputs for s in systems), 0))
-    return DiscreteSS(A.reshape(n, n), B, C, D, dt)
+    m = sum(s.ninputs for s in systems)
+    p = sum(s.noutputs for s in systems)
+    A, B, C, D = np.zeros((n, n)), np.zeros((n, m)), np.zeros((p, n)), np.zeros((p, m))
+    blocks = []
+    i = j = k = 0
+    for s in systems:
+        si, sj, sk = slice(i, i + s.nstates), slice(j, j + s.ninputs), slice(k, k + s.noutputs)
+        A[si, si], B[si, sj], C[sk, si], D[sk, sj] = s.A, s.B, s.C, s.D
+        blocks.append((s, sj, sk, si))
+        i, j, k = si.stop, sj.stop, sk.stop
+    return DiscreteSS(A, B, C, D, dt, tuple(blocks))
+
+
+def _schur(A: np.ndarray):
+    """Schur form A = Q T Q^H: real when every eigenvalue is real, else complex."""
+    lam = linalg.eigvals(A)
+    kind = "real" if np.all(np.abs(lam.imag) <= 1e-12 * np.maximum(1.0, np.abs(lam))) else "complex"
+    T, Q = linalg.schur(A, output=kind)
+    if kind == "real" and np.any(np.abs(np.diag(T, -1)) > 0):  # 2x2 blocks left: go complex
+        T, Q = linalg.rsf2csf(T, Q)
+    return T, Q
+
+
+def _run_schur(T: np.ndarray, Q: np.ndarray, sys: DiscreteSS, U: np.ndarray, x0: np.ndarray):
+    """Batch run in Schur coordinates w = Q^H x, where w[k+1] = T w[k] + Q^H B u[k].
+
+    T is upper triangular, so the states are solved last to first, each a first-order
+    recursion through ``scipy.signal.lfilter`` driven by its input and the states already
+    solved. Q is unitary, so this is as well conditioned as the direct recursion, also for
+    repeated poles (critically damped filters), where a modal form is not.
+    """
+    n = T.shape[0]
+    N = U.shape[0]
+    QH = Q.conj().T
+    G = (QH @ sys.B) @ U.T  # (n, N)
+    W = np.empty((n, N), dtype=G.dtype)
+    w0 = QH @ x0
+    for i in range(n - 1, -1, -1):
+        drive = G[i].copy()
+        if i + 1 < n:
+            drive += T[i, i + 1:] @ W[i + 1:]
+        W[i, 0] = w0[i]
+        if N > 1:
+            W[i, 1:], _ = signal.lfilter([1.0], [1.0, -T[i, i]], drive[:-1], zi=[T[i, i] * w0[i]])
+        # state after the last sample
+        G[i, -1] = T[i, i] * W[i, -1] + drive[-1]
+    X = Q @ W
+    x_end = Q @ G[:, -1]
+    if np.iscomplexobj(X):
+        X, x_end = X.real, x_end.real
+    return X.T @ sys.C.T + U @ sys.D.T, x_end
 
 
 class LinearStage:
@@ -99,13 +147,8 @@ class LinearStage:
         self.sys = sys
         n = sys.nstates
         self._x = np.zeros(n)
-        self._modal = None
-        if n:
-            lam, V = linalg.eig(sys.A)
-            cond = np.linalg.cond(V)
-            if np.isfinite(cond) and cond < MODAL_COND_LIMIT:
-                Vinv = linalg.inv(V)
-                self._modal = (lam, V, Vinv, Vinv @ sys.B, sys.C @ V)
+        self._blocks = [(LinearStage(b), si, so, sx) for b, si, so, sx in sys.blocks]
+        self._schur = _schur(sys.A) if n and not self._blocks else None
 
     # --------------------------------------------------------------- state
     @property
@@ -116,7 +159,7 @@ class LinearStage:
     def with_state(self, x: np.ndarray) -> LinearStage:
         """A copy of this stage (sharing the system) whose state is ``x``."""
         new = object.__new__(LinearStage)
-        new.sys, new._modal = self.sys, self._modal
+        new.sys, new._schur, new._blocks = self.sys, self._schur, self._blocks
         new._x = np.array(x, dtype=float).reshape(self.sys.nstates)
         return new
 
@@ -168,25 +211,14 @@ class LinearStage:
         N = U.shape[0]
         if s.nstates == 0:
             return U @ s.D.T, np.zeros(0)
-        if self._modal is not None:
-            lam, V, Vinv, Bm, Cm = self._modal
-            GT = Bm @ U.T  # (n, N): drive of each mode, one contiguous row per mode
-            z0 = Vinv @ x0
-            ZT = np.empty((lam.size, N), dtype=complex)
-            ZT[:, 0] = z0
-            for i in range(lam.size):
-                # z[k+1] = lam z[k] + g[k]; ZT[i] holds z[0..N-1] (the state before each sample)
-                if N > 1:
-                    li, gi = lam[i], GT[i, :-1]
-                    if li.imag == 0.0 and not np.any(gi.imag) and z0[i].imag == 0.0:
-                        zz, _ = signal.lfilter([1.0], [1.0, -li.real], gi.real, zi=[li.real * z0[i].real])
-                    else:
-                        zz, _ = signal.lfilter([1.0], [1.0, -li], gi, zi=[li * z0[i]])
-                    ZT[i, 1:] = zz
-            zend = lam * ZT[:, -1] + GT[:, -1]
-            Y = (Cm @ ZT).real.T + U @ s.D.T
-            x_end = (V @ zend).real
+        if self._blocks:
+            Y = np.empty((N, s.noutputs))
+            x_end = np.empty(s.nstates)
+            for stage, si, so, sx in self._blocks:
+                Y[:, so], x_end[sx] = stage.run(U[:, si], x0[sx])
             return Y, x_end
+        if self._schur is not None:
+            return _run_schur(*self._schur, s, U, x0)
         X = np.empty((N, s.nstates))
         x = x0.copy()
         A, B = s.A, s.B

@@ -65,19 +65,23 @@ class CubicScaling:
         return s0, (3 * z - 2 * s0 * a - s1 * a) / a**2, (s0 * a - 2 * z + s1 * a) / a**3
 
     def __call__(self, x):
-        """Scaled and limited value(s); non-finite input maps to the limit with its sign (NaN -> 0)."""
-        x = np.asarray(x, float)
+        """Scaled and limited value(s); +-inf maps to +-x_zmax and NaN to 0."""
         p1, p2, p3 = self.coefficients
-        ax = np.minimum(np.abs(np.nan_to_num(x, nan=0.0, posinf=np.inf, neginf=-np.inf)), self.x_amax)
-        y = ((p3 * ax + p2) * ax + p1) * ax
-        y = np.where(np.abs(np.nan_to_num(x, nan=0.0)) >= self.x_amax, self.x_zmax, y)
-        return np.copysign(y, np.nan_to_num(x, nan=0.0))
+        return _cubic(np.asarray(x, float), p1, p2, p3, self.x_amax, self.x_zmax)
 
     def slope(self, x):
         """dy/dx at |x| (0 beyond the limit)."""
         p1, p2, p3 = self.coefficients
         ax = np.abs(np.asarray(x, float))
         return np.where(ax < self.x_amax, p1 + 2 * p2 * ax + 3 * p3 * ax * ax, 0.0)
+
+
+def _cubic(x, p1, p2, p3, x_amax, x_zmax):
+    """Odd cubic with hard limit, elementwise (parameters broadcast against ``x``)."""
+    x = np.where(np.isnan(x), 0.0, x)
+    ax = np.minimum(np.abs(x), x_amax)
+    y = np.where(ax >= x_amax, x_zmax, ((p3 * ax + p2) * ax + p1) * ax)
+    return np.copysign(y, x)
 
 
 def _translational(x_zmax, s0):
@@ -136,7 +140,14 @@ class Scaling:
         u = np.asarray(u, float)
         if not self.enabled:
             return u.copy()
-        out = np.empty_like(u)
-        for i, a in enumerate(self.axes):
-            out[..., i] = a(u[..., i])
-        return out
+        return _cubic(u, *self._vectors)
+
+    @property
+    def _vectors(self):
+        v = self.__dict__.get("_vec")
+        if v is None:
+            co = np.array([a.coefficients for a in self.axes])
+            v = (co[:, 0], co[:, 1], co[:, 2], np.array([a.x_amax for a in self.axes]),
+                 np.array([a.x_zmax for a in self.axes]))
+            object.__setattr__(self, "_vec", v)
+        return v

@@ -274,7 +274,8 @@ def read_csv(path: str | Path, rate_hz: float | None = None,
     name = path.stem
     if rate_hz is None and not jittered:
         return Trace(t, f, w, att, extra, name)
-    target = (1.0 / median) if rate_hz is None else float(rate_hz)
+    # the median rate, to 3 significant figures (a jittered 100 Hz log resamples to 100 Hz)
+    target = float(f"{1.0 / median:.3g}") if rate_hz is None else float(rate_hz)
     if notice is not None:
         if jittered:
             notice(f"{path}: timestamps jitter by up to {spread * 1e3:.3g} ms around a "

@@ -25,17 +25,52 @@ KT = 1852.0 / 3600.0
 MM = 1e-3
 """One millimetre in metres."""
 
+FPM = FT / 60.0
+"""One foot per minute in m/s (vertical speed)."""
+
 # factor to SI for each unit name accepted in user mapping files
 TO_SI: dict[str, float] = {
     "m": 1.0, "mm": MM, "ft": FT,
-    "s": 1.0, "ms": 1e-3,
+    "s": 1.0, "ms": 1e-3, "us": 1e-6,
     "mps": 1.0, "m/s": 1.0, "fps": FT, "ft/s": FT, "kt": KT, "kts": KT, "kmh": 1000.0 / 3600.0,
+    "fpm": FPM, "ft/min": FPM,
     "mps2": 1.0, "m/s^2": 1.0, "m/s2": 1.0, "fps2": FT, "ft/s^2": FT, "ft/s2": FT,
     "g": G0_MPS2,
     "rad": 1.0, "deg": DEG,
     "radps": 1.0, "rad/s": 1.0, "degps": DEG, "deg/s": DEG,
     "1": 1.0, "": 1.0,
 }
+
+
+# what each unit name measures, so a mapping can refuse deg for an acceleration
+DIMENSION: dict[str, str] = {
+    "m": "length", "mm": "length", "ft": "length",
+    "s": "time", "ms": "time", "us": "time",
+    "mps": "speed", "m/s": "speed", "fps": "speed", "ft/s": "speed", "kt": "speed",
+    "kts": "speed", "kmh": "speed", "fpm": "speed", "ft/min": "speed",
+    "mps2": "acceleration", "m/s^2": "acceleration", "m/s2": "acceleration",
+    "fps2": "acceleration", "ft/s^2": "acceleration", "ft/s2": "acceleration", "g": "acceleration",
+    "rad": "angle", "deg": "angle",
+    "radps": "angular rate", "rad/s": "angular rate", "degps": "angular rate",
+    "deg/s": "angular rate",
+    "1": "dimensionless", "": "dimensionless",
+}
+
+
+def dimension(unit: str) -> str:
+    """Return what ``unit`` measures (``"length"``, ``"speed"``, ``"angle"``, ...).
+
+    Raises
+    ------
+    KeyError
+        If the unit name is not known.
+    """
+    return DIMENSION[unit.strip().lower()]
+
+
+def units_of(dim: str) -> list[str]:
+    """Every unit name of dimension ``dim``, in table order."""
+    return [u for u, d in DIMENSION.items() if d == dim and u]
 
 
 def to_si(unit: str) -> float:

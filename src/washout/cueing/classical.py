@@ -26,6 +26,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..lti import DiscreteSS, LinearStage, block_diag_ss, derivative_chain, discretize
 from ..motion import CabinState, CabinTrajectory
+from ..rotations import euler_to_matrix
 from ..units import DEG, G_MPS2
 
 _TRIPLE = ("hp_omega", "hp_zeta", "hp_break", "rot_omega", "rot_zeta")
@@ -52,6 +53,12 @@ class ClassicalConfig:
         Rotational high-pass natural frequency (rad/s) and damping for roll, pitch, yaw.
     rot_smoothing : float
         Time constant of the rotational smoothing lag, s.
+    gravity_compensation : bool
+        Feed the gravity component of the rotational channel's cabin angles into the
+        translational channel (Reid & Nahon's L_IS f + g), so rotation cues do not leak into
+        false surge and sway cues. Off by default: through the third-order high-pass the
+        compensation arrives phase-shifted, and on the built-in roll scenarios it raised the
+        summed threshold-normalised perception error by 2-7 % (docs/classical.md).
     g : float
         Gravity, m/s^2.
     """
@@ -67,6 +74,7 @@ class ClassicalConfig:
     rot_omega: tuple = (1.0, 1.0, 1.0)
     rot_zeta: tuple = (1.0, 1.0, 1.0)
     rot_smoothing: float = 0.02
+    gravity_compensation: bool = False
     g: float = G_MPS2
 
     def __post_init__(self):
@@ -81,6 +89,10 @@ class ClassicalConfig:
             object.__setattr__(self, name, v)
         for f in fields(self):
             if f.name in _TRIPLE:
+                continue
+            if f.name == "gravity_compensation":
+                if not isinstance(self.gravity_compensation, bool):
+                    raise ConfigError(f"classical.gravity_compensation must be true or false, got {self.gravity_compensation!r}")
                 continue
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
@@ -110,27 +122,27 @@ class ClassicalState:
     tilt_rate: tuple
 
 
-def _design(cfg: ClassicalConfig, dt: float) -> DiscreteSS:
-    """Discrete linear part: inputs (ux, uy, uz, p, q, r); outputs
-    [pos, vel, acc] x 3, tilt low-pass (fx, fy), [angle, rate, acc] x 3 (20 outputs)."""
-    parts = []
-    for i in range(3):
-        w, z, wb = cfg.hp_omega[i], cfg.hp_zeta[i], cfg.hp_break[i]
-        den = np.polymul([1.0, 2 * z * w, w * w], [1.0, wb])
-        parts.append(discretize(derivative_chain(den, (1, 2, 3)), dt))
-    w, z = cfg.tilt_omega, cfg.tilt_zeta
-    for _ in range(2):
-        parts.append(discretize(derivative_chain([1.0, 2 * z * w, w * w], (0,), gain=w * w), dt))
+def _design(cfg: ClassicalConfig, dt: float) -> tuple[DiscreteSS, DiscreteSS]:
+    """Discrete linear parts.
+
+    Rotational stage: inputs (p, q, r); outputs [angle, rate, acc] x 3 (9).
+    Translational stage: inputs (a_x, a_y, a_z, f_x, f_y) (high-pass inputs, then tilt
+    low-pass inputs); outputs [pos, vel, acc] x 3 and the tilt low-pass of f_x, f_y (11).
+    """
+    rot = []
     for i in range(3):
         w, z = cfg.rot_omega[i], cfg.rot_zeta[i]
         den = np.polymul([1.0, 2 * z * w, w * w], [cfg.rot_smoothing, 1.0])
-        parts.append(discretize(derivative_chain(den, (1, 2, 3), gain=1.0 / cfg.rot_smoothing), dt))
-    sys = block_diag_ss(parts)
-    # the 8 block inputs are (ux, uy, uz, ux, uy, p, q, r): map them from the 6 cueing inputs
-    M = np.zeros((8, 6))
-    for r, c in enumerate((0, 1, 2, 0, 1, 3, 4, 5)):
-        M[r, c] = 1.0
-    return DiscreteSS(sys.A, sys.B @ M, sys.C, sys.D @ M, dt)
+        rot.append(discretize(derivative_chain(den, (1, 2, 3), gain=1.0 / cfg.rot_smoothing), dt))
+    trans = []
+    for i in range(3):
+        w, z, wb = cfg.hp_omega[i], cfg.hp_zeta[i], cfg.hp_break[i]
+        den = np.polymul([1.0, 2 * z * w, w * w], [1.0, wb])
+        trans.append(discretize(derivative_chain(den, (1, 2, 3)), dt))
+    w, z = cfg.tilt_omega, cfg.tilt_zeta
+    for _ in range(2):
+        trans.append(discretize(derivative_chain([1.0, 2 * z * w, w * w], (0,), gain=w * w), dt))
+    return block_diag_ss(rot), block_diag_ss(trans)
 
 
 class ClassicalWashout:
@@ -156,24 +168,30 @@ class ClassicalWashout:
             raise ConfigError(f"sample interval must be positive, got {dt!r}")
         self.dt = float(dt)
         self.config = config or ClassicalConfig()
-        self._lin = LinearStage(_design(self.config, self.dt))
+        rot, trans = _design(self.config, self.dt)
+        self._rot = LinearStage(rot)
+        self._trans = LinearStage(trans)
         self._tilt = [0.0, 0.0]  # roll, pitch
         self._rate = [0.0, 0.0]
 
     # ------------------------------------------------------------- state
     def reset(self) -> None:
-        self._lin.reset()
+        self._rot.reset()
+        self._trans.reset()
         self._tilt = [0.0, 0.0]
         self._rate = [0.0, 0.0]
 
     @property
     def state(self) -> ClassicalState:
-        return ClassicalState(self._lin.state, tuple(self._tilt), tuple(self._rate))
+        return ClassicalState(np.concatenate([self._rot.state, self._trans.state]), tuple(self._tilt),
+                              tuple(self._rate))
 
     def with_state(self, state: ClassicalState) -> ClassicalWashout:
         new = object.__new__(ClassicalWashout)
         new.dt, new.config = self.dt, self.config
-        new._lin = self._lin.with_state(state.x)
+        nr = self._rot.sys.nstates
+        new._rot = self._rot.with_state(state.x[:nr])
+        new._trans = self._trans.with_state(state.x[nr:])
         new._tilt = list(state.tilt)
         new._rate = list(state.tilt_rate)
         return new
@@ -191,36 +209,70 @@ class ClassicalWashout:
 
     @staticmethod
     def _track(cmd: list, th: float, v: float, rmax: float, amax: float, dt: float):
-        """Rate- and acceleration-limited tracking of ``cmd`` (pure Python floats, in place)."""
+        """Rate- and acceleration-limited tracking of ``cmd`` (pure Python floats).
+
+        The speed toward the target is capped by the discrete time-optimal profile, which
+        brakes at ``amax`` in whole samples and lands exactly on the target: with
+        k = floor(sqrt(1/4 + 2|e|/(amax dt^2)) - 1/2) whole braking steps covering
+        amax dt^2 k (k+1) / 2, the rest r of the distance is spread over the k+1 steps, so
+        v = k amax dt + r / ((k+1) dt). Following it never needs more than ``amax``.
+        """
         n = len(cmd)
         out_th = [0.0] * n
         out_v = [0.0] * n
         out_a = [0.0] * n
         adt = amax * dt
-        two_a = 2.0 * amax
+        adt2 = amax * dt * dt
+        c2 = 2.0 / adt2
+        inv_dt = 1.0 / dt
         sqrt = math.sqrt
         for k in range(n):
             e = cmd[k] - th
-            ae = e if e >= 0 else -e
-            vd = min(rmax, sqrt(two_a * ae), ae / dt)
-            if e < 0:
-                vd = -vd
+            if e >= 0.0:
+                kb = int(sqrt(0.25 + c2 * e) - 0.5)
+                vd = kb * adt + (e - 0.5 * adt2 * kb * (kb + 1)) / ((kb + 1) * dt)
+                if vd > rmax:
+                    vd = rmax
+            else:
+                kb = int(sqrt(0.25 - c2 * e) - 0.5)
+                vd = kb * adt + (-e - 0.5 * adt2 * kb * (kb + 1)) / ((kb + 1) * dt)
+                vd = -rmax if vd > rmax else -vd
             dv = vd - v
             if dv > adt:
                 dv = adt
             elif dv < -adt:
                 dv = -adt
-            v = v + dv
-            th = th + v * dt
+            v += dv
+            th += v * dt
             out_th[k] = th
             out_v[k] = v
-            out_a[k] = dv / dt
+            out_a[k] = dv * inv_dt
         return out_th, out_v, out_a, th, v
 
     # ------------------------------------------------------------- forms
+    def _trans_input(self, U: np.ndarray, Yr: np.ndarray) -> np.ndarray:
+        """High-pass input: the scaled specific force turned into lab-frame acceleration
+        through the rotational channel's angles, a = R(beta_hp) (f - g_lab) + g_lab, so a cabin
+        roll or pitch does not leak gravity into a false sway or surge cue (Reid & Nahon)."""
+        g = self.config.g
+        X = np.empty((U.shape[0], 5))
+        X[:, 3:] = U[:, :2]
+        if self.config.gravity_compensation:
+            R = euler_to_matrix(Yr[:, [0, 3, 6]])
+            f = U[:, :3].copy()
+            f[:, 2] -= g
+            X[:, :3] = np.einsum("nij,nj->ni", R, f)
+            X[:, 2] += g
+        else:
+            X[:, :3] = U[:, :3]
+        return X
+
     def step(self, u: np.ndarray) -> CabinState:
         """One sample of scaled cueing input u (6,) -> cabin state."""
-        y = self._lin.step(np.asarray(u, float))
+        u = np.asarray(u, float)
+        yr = self._rot.step(u[3:])
+        yt = self._trans.step(self._trans_input(u[None, :], yr[None, :])[0])
+        y = np.concatenate([yt, yr])
         return self._assemble(y[None, :], *self._tilt_step(y[9], y[10]))[0]
 
     def _tilt_step(self, lpx, lpy):
@@ -236,8 +288,11 @@ class ClassicalWashout:
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace: U (n, 6) scaled cueing input -> CabinTrajectory (state is advanced)."""
         U = np.asarray(U, float)
-        Y, xend = self._lin.run(U)
-        self._lin.reset(xend)
+        Yr, xr = self._rot.run(U[:, 3:])
+        Yt, xt = self._trans.run(self._trans_input(U, Yr))
+        self._rot.reset(xr)
+        self._trans.reset(xt)
+        Y = np.hstack([Yt, Yr])
         cfg = self.config
         roll_cmd, pitch_cmd = self._tilt_commands(Y[:, 9], Y[:, 10])
         res = []

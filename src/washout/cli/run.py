@@ -1,0 +1,131 @@
+"""``washout run``: a trace or scenario through the whole chain, with files and figures out."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..errors import ConfigError
+
+DEFAULT_OUT = "out/run"
+
+
+def default_scenario() -> str:
+    """The built-in default: JSBSim ``cruise`` (the paper's case) where available."""
+    from ..scenarios import available
+
+    names = {i.name for i in available()}
+    return "cruise" if "cruise" in names else "surge_step"
+
+
+def register(sub) -> None:
+    p = sub.add_parser("run", help="run a trace or scenario through the cueing chain",
+                       description="Run aircraft motion through scaling, cueing, the platform and "
+                                   "perception; write platform.csv, perception.csv, metrics.json and figures.")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--trace", metavar="FILE", help="aircraft motion CSV (time_s, fx_mps2, ...)")
+    src.add_argument("--scenario", metavar="NAME", help="built-in scenario name or scenario .toml "
+                                                        "(default: cruise, else surge_step)")
+    p.add_argument("--cueing", default="classical", choices=("classical", "optimal", "tuned"),
+                   help="cueing algorithm (default: classical)")
+    p.add_argument("--params", metavar="FILE", help="parameters of the cueing algorithm (TOML or JSON)")
+    p.add_argument("--platform", metavar="NAME", help="platform model: irb7600 or hexapod "
+                                                      "(default: ideal cabin in the placeholder envelope)")
+    p.add_argument("--vestibular", default="telban_cardullo",
+                   help="vestibular model: telban_cardullo, reid_nahon, young_meiry")
+    p.add_argument("--rate", type=float, metavar="HZ", help="resample the input to this rate")
+    p.add_argument("--seed", type=int, help="scenario seed (turbulence)")
+    p.add_argument("--duration", type=float, metavar="S", help="scenario duration override")
+    p.add_argument("--no-scaling", action="store_true", help="disable scaling and limiting")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"output folder (default {DEFAULT_OUT})")
+    p.set_defaults(func=main)
+
+
+def _progress(msg: str) -> None:
+    print(f"washout: {msg}", file=sys.stderr, flush=True)
+
+
+def load_input(args) -> tuple:
+    """The trace named by --trace or --scenario, and a label for it."""
+    from ..scenarios import make_trace
+    from ..trace import read_csv
+
+    if args.trace:
+        tr = read_csv(args.trace, rate_hz=args.rate, notice=_progress)
+        return tr, str(args.trace)
+    name = args.scenario or default_scenario()
+    tr = make_trace(name, seed=args.seed, rate_hz=args.rate, duration=args.duration)
+    if args.rate is not None and abs(tr.rate_hz - args.rate) > 1e-9 * args.rate:
+        tr = tr.resampled(args.rate)
+    return tr, name
+
+
+def main(args: argparse.Namespace) -> int:
+    from ..io import write_columns, write_json
+    from ..perception.vestibular import AXES, get_model
+    from ..pipeline import Pipeline
+    from ..scaling import Scaling
+
+    t0 = time.perf_counter()
+    if args.rate is not None and not (args.rate > 0):
+        raise ConfigError(f"--rate must be a positive number of Hz, got {args.rate}")
+    _progress("[1/4] loading aircraft motion")
+    trace, label = load_input(args)
+    _progress(f"      {label}: {trace.n} samples, {trace.duration:.1f} s at {trace.rate_hz:g} Hz")
+    platform = None
+    if args.platform:
+        from ..platform import get_platform
+
+        platform = get_platform(args.platform)
+    scaling = Scaling(enabled=not args.no_scaling)
+    _progress(f"[2/4] cueing ({args.cueing})" + (f" and platform ({args.platform})" if platform else ""))
+    pipe = Pipeline(trace.dt, args.cueing, scaling=scaling, vestibular=get_model(args.vestibular),
+                    platform=platform, params=args.params)
+    res = pipe.run(trace)
+    out = Path(args.out)
+    _progress(f"[3/4] writing results to {out}")
+    write_columns(out / "platform.csv", res.achieved.columns())
+    cols = {"time_s": trace.t}
+    for i, ax in enumerate(AXES):
+        cols[f"aircraft_{ax}"] = res.sensed_aircraft[:, i]
+        cols[f"sim_{ax}"] = res.sensed_sim[:, i]
+    write_columns(out / "perception.csv", cols)
+    metrics = res.metrics.to_dict()
+    metrics.update({
+        "scenario": label,
+        "cueing": {"algorithm": args.cueing, "parameters": pipe.cueing.params()},
+        "scaling": scaling.to_dict(),
+        "vestibular": args.vestibular,
+        "limits": pipe.limits.to_dict(),
+        "samples": trace.n, "rate_hz": trace.rate_hz,
+        "version": __version__,
+    })
+    if res.platform_run is not None:
+        write_columns(out / "joints.csv", res.platform_run.columns())
+        metrics["platform_model"] = platform.name
+        metrics["safety"] = res.platform_run.safety.to_dict()
+    write_json(out / "metrics.json", metrics)
+    if not args.no_plots:
+        _progress("[4/4] drawing figures")
+        from ..report.figures import plot_cabin, plot_perception, plot_scaling, plot_vestibular
+
+        plot_perception(res, out / "perception.png", title=f"{label}: {args.cueing} washout")
+        plot_cabin(res, pipe.limits, out / "cabin.png")
+        plot_scaling(scaling, out / "scaling.png")
+        plot_vestibular(pipe.vestibular, out / "vestibular.png")
+        if res.platform_run is not None:
+            from ..report.joints import plot_actuators
+
+            plot_actuators(res.platform_run, out / "joints.png")
+    m = res.metrics
+    print(f"{label}: cueing={args.cueing} envelope_ok={m.envelope_ok} objective={m.objective:.4g}")
+    print("  axis  rmse        corr    false-cue")
+    for ax in AXES:
+        d = m.perception[ax]
+        c = d["correlation"]
+        print(f"  {ax:<4}  {d['rmse']:<10.4g}  {'  n/a ' if c != c else f'{c:+.3f}'}  {d['false_cue_fraction']:.3f}")
+    print(f"  wrote {out}/ ({time.perf_counter() - t0:.1f} s)")
+    return 0

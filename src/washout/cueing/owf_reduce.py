@@ -1,0 +1,666 @@
+"""Reduced optimal washout filter: the paper's eq. 18 form, its coefficient file and realisation.
+
+Each entry of the optimal washout filter's transfer matrix is reduced to a ratio of
+5th-order polynomials (reference paper, eq. 18) with its zeros at s = 0 kept as structure:
+
+    W_ij(s) = s^k N(s) / D(s),   D(s) = s^5 + d_4 s^4 + ... + d_0 (monic),   deg N = 5 - k
+
+``k`` (``origin_zeros``) is 3 for the entries that command a cabin acceleration (surge, sway,
+heave), 1 for those that command a tilt rate (pitch, roll from the pair channels) and 2 for
+yaw. Those zeros are what wash the cabin back to neutral (reference sheet, section 5, the
+reduction pitfall), so the genetic algorithm treats only ``num`` (all of it) and ``den[1:]`` as
+genes; :meth:`ReducedOWFCoefficients.to_vector` / :meth:`~ReducedOWFCoefficients.with_vector`
+give exactly those.
+
+Reduction (:func:`reduce_entry`): the "rest" R(s) = W_ij(s) / s^k is taken exactly from the
+filter (it is the transfer to the integral state that W_ij drives, so no pole-zero cancellation
+is needed), reduced by python-control ``balred(..., method='matchdc')`` (balanced singular
+perturbation, DC gain kept), then its numerator is projected onto the allowed degree by linear
+least squares (balanced truncation does not keep the relative degree the structure needs:
+R has relative degree k, a plain 5-state model has relative degree 0 or 1) and finally all free
+coefficients are refined together by nonlinear least squares on the relative frequency-response
+error over the band, with the DC gain held exactly. The error reported is the worst pointwise
+relative error |W_red(jw) / W(jw) - 1| over 0.01-30 rad/s.
+
+File format (JSON, written by ``washout design optimal --out owf.json``)::
+
+    {"format": "washout-owf-reduced", "version": 1, "smoothing_s": 0.02,
+     "channels": {
+        "surge_pitch": {"inputs": ["fx", "q"], "outputs": ["x", "pitch"],
+                        "W": [[{"origin_zeros": 3, "num": [a5, a4, a3], "den": [1, b4, .., b0]},
+                               {...W_12...}],
+                              [{...W_21...}, {...W_22...}]]},
+        "sway_roll": {...}, "heave": {... 1x1 ...}, "yaw": {... 1x1 ...}},
+     "design": {... weights, Riccati residuals, reduction errors: informative ...}}
+
+``W[i][j]`` maps channel input j (scaled cueing input, m/s^2 or rad/s) to channel output i
+(cabin acceleration m/s^2 for x, y, z; cabin angular rate rad/s for roll, pitch, yaw).
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import control
+import numpy as np
+from scipy import optimize, signal
+
+from ..errors import ConfigError, DesignError
+from ..lti import DiscreteSS
+
+FORMAT = "washout-owf-reduced"
+VERSION = 1
+
+#: channel name -> (cueing input names, cabin output DoF names, output kinds)
+CHANNELS: dict[str, tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]] = {
+    "surge_pitch": (("fx", "q"), ("x", "pitch"), ("translational", "rotational")),
+    "sway_roll": (("fy", "p"), ("y", "roll"), ("translational", "rotational")),
+    "heave": (("fz",), ("z",), ("translational",)),
+    "yaw": (("r",), ("yaw",), ("rotational",)),
+}
+#: index of each cueing input (fx, fy, fz + g, p, q, r) and cabin DoF (x, y, z, roll, pitch, yaw)
+INPUT_INDEX = {"fx": 0, "fy": 1, "fz": 2, "p": 3, "q": 4, "r": 5}
+DOF_INDEX = {"x": 0, "y": 1, "z": 2, "roll": 3, "pitch": 4, "yaw": 5}
+#: fewest zeros at s = 0 an entry driving a translational / rotational output can have and still
+#: be realised without integrators (position = W / s^2, angle = W / s)
+MIN_ORIGIN_ZEROS = {"translational": 2, "rotational": 1}
+#: default frequency band of the reduction error, rad/s
+BAND = (0.01, 30.0)
+
+
+# ------------------------------------------------------------------------- one entry
+@dataclass(frozen=True)
+class ReducedEntry:
+    """One entry W_ij(s) = s^k N(s) / D(s) of the reduced filter.
+
+    Parameters
+    ----------
+    origin_zeros : int
+        k, the number of zeros at s = 0 (structure, not genes).
+    num : tuple of float
+        Coefficients of N(s), highest power first; ``len(num) == len(den) - origin_zeros``
+        so that W_ij is proper.
+    den : tuple of float
+        Coefficients of D(s), highest power first, monic (``den[0] == 1``).
+    error : float or None
+        Worst relative frequency-response error against the full filter over the reduction
+        band (informative; not used to run the filter).
+    """
+
+    origin_zeros: int
+    num: tuple
+    den: tuple
+    error: float | None = None
+
+    def __post_init__(self):
+        k = self.origin_zeros
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ConfigError(f"reduced entry 'origin_zeros' must be a non-negative integer, got {k!r}")
+        object.__setattr__(self, "origin_zeros", int(k))
+        for name in ("num", "den"):
+            v = getattr(self, name)
+            try:
+                t = tuple(float(x) for x in v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"reduced entry '{name}' must be a list of numbers, got {v!r}") from None
+            if not t or not all(math.isfinite(x) for x in t):
+                raise ConfigError(f"reduced entry '{name}' must be a non-empty list of finite numbers, got {v!r}")
+            object.__setattr__(self, name, t)
+        if len(self.den) < 2:
+            raise ConfigError(f"reduced entry 'den' needs at least 2 coefficients, got {list(self.den)}")
+        if self.den[0] != 1.0:
+            raise ConfigError(f"reduced entry 'den' must be monic (den[0] == 1, the paper's fixed leading "
+                              f"coefficient), got den[0] = {self.den[0]!r}")
+        if len(self.num) != len(self.den) - self.origin_zeros:
+            raise ConfigError(
+                f"reduced entry with origin_zeros={self.origin_zeros} and a degree-{len(self.den) - 1} "
+                f"denominator needs {len(self.den) - self.origin_zeros} numerator coefficients (highest power "
+                f"first), got {len(self.num)}")
+        if self.error is not None:
+            object.__setattr__(self, "error", float(self.error))
+
+    @property
+    def order(self) -> int:
+        """Degree of the denominator."""
+        return len(self.den) - 1
+
+    @property
+    def full_num(self) -> np.ndarray:
+        """Numerator of W_ij including the zeros at the origin, highest power first."""
+        return np.concatenate([np.asarray(self.num), np.zeros(self.origin_zeros)])
+
+    def tf(self) -> control.TransferFunction:
+        """W_ij as a python-control transfer function."""
+        return control.tf(self.full_num, np.asarray(self.den))
+
+    def poles(self) -> np.ndarray:
+        """Roots of D(s), rad/s (complex)."""
+        return np.roots(self.den)
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        """Frequency response W_ij(s) at complex points ``s``."""
+        s = np.asarray(s, complex)
+        return s**self.origin_zeros * np.polyval(self.num, s) / np.polyval(self.den, s)
+
+    def to_dict(self) -> dict:
+        d = {"origin_zeros": self.origin_zeros, "num": list(self.num), "den": list(self.den)}
+        if self.error is not None:
+            d["error"] = self.error
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = "entry") -> ReducedEntry:
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"{where}: must be a table with origin_zeros, num, den, got {d!r}")
+        allowed = {"origin_zeros", "num", "den", "error"}
+        unknown = set(d) - allowed
+        if unknown:
+            raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        missing = {"origin_zeros", "num", "den"} - set(d)
+        if missing:
+            raise ConfigError(f"{where}: missing key(s) {sorted(missing)}")
+        try:
+            return cls(d["origin_zeros"], d["num"], d["den"], d.get("error"))
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+
+
+# ------------------------------------------------------------------------- the coefficient set
+@dataclass(frozen=True, eq=False)
+class ReducedOWFCoefficients:
+    """All entries of the reduced filter: the genetic algorithm's chromosome.
+
+    Parameters
+    ----------
+    channels : mapping
+        Channel name ('surge_pitch', 'sway_roll', 'heave', 'yaw') -> square tuple of tuples of
+        :class:`ReducedEntry`, ``W[i][j]`` from channel input j to output i (see
+        :data:`CHANNELS`). Every channel must be present.
+    smoothing : float
+        Time constant of the first-order input lag of the discrete implementation, s (makes
+        the angular acceleration a proper output; see :mod:`washout.cueing.optimal`).
+    design : mapping
+        Informative record of how the coefficients were obtained (weights, errors).
+    """
+
+    channels: Mapping
+    smoothing: float = 0.02
+    design: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        ch = dict(self.channels)
+        missing = set(CHANNELS) - set(ch)
+        unknown = set(ch) - set(CHANNELS)
+        if unknown:
+            raise ConfigError(f"reduced OWF: unknown channel(s) {sorted(unknown)}; channels are {list(CHANNELS)}")
+        if missing:
+            raise ConfigError(f"reduced OWF: missing channel(s) {sorted(missing)}")
+        out = {}
+        for name, (ins, outs, kinds) in CHANNELS.items():
+            W = ch[name]
+            m = len(ins)
+            try:
+                rows = tuple(tuple(r) for r in W)
+            except TypeError:
+                raise ConfigError(f"reduced OWF channel '{name}': W must be a {m}x{m} list of entries") from None
+            if len(rows) != m or any(len(r) != m for r in rows):
+                raise ConfigError(f"reduced OWF channel '{name}': W must be {m}x{m} (outputs {list(outs)} by "
+                                  f"inputs {list(ins)})")
+            for i in range(m):
+                for j in range(m):
+                    e = rows[i][j]
+                    if not isinstance(e, ReducedEntry):
+                        raise ConfigError(f"reduced OWF channel '{name}' W[{i}][{j}] is not a ReducedEntry")
+                    kmin = MIN_ORIGIN_ZEROS[kinds[i]]
+                    if e.origin_zeros < kmin:
+                        raise ConfigError(
+                            f"reduced OWF channel '{name}' W[{i}][{j}] ({ins[j]} -> {outs[i]}): origin_zeros must be "
+                            f"at least {kmin} for a {kinds[i]} output (the zeros at s = 0 are what wash the cabin "
+                            f"out), got {e.origin_zeros}")
+            out[name] = rows
+        object.__setattr__(self, "channels", MappingProxyType(out))
+        tau = self.smoothing
+        if not isinstance(tau, (int, float)) or isinstance(tau, bool) or not math.isfinite(tau) or tau <= 0:
+            raise ConfigError(f"reduced OWF 'smoothing_s' must be a positive number of seconds, got {tau!r}")
+        object.__setattr__(self, "smoothing", float(tau))
+        object.__setattr__(self, "design", MappingProxyType(dict(self.design)))
+
+    # ------------------------------------------------------------ iteration and checks
+    def entries(self):
+        """Yield (channel, i, j, entry) for every entry, in file order."""
+        for name in CHANNELS:
+            for i, row in enumerate(self.channels[name]):
+                for j, e in enumerate(row):
+                    yield name, i, j, e
+
+    def max_pole_real(self) -> float:
+        """Largest real part of any pole of any entry, rad/s (negative when stable)."""
+        return max(float(np.max(e.poles().real)) for _, _, _, e in self.entries())
+
+    def is_stable(self) -> bool:
+        """True when every pole of every entry lies strictly in the left half-plane."""
+        return stability_margin(self) < 0.0
+
+    def errors(self) -> dict:
+        """Recorded reduction errors, ``{'surge_pitch': [[e11, e12], [e21, e22]], ...}``."""
+        return {name: [[e.error for e in row] for row in self.channels[name]] for name in CHANNELS}
+
+    # ------------------------------------------------------------ genes
+    def to_vector(self) -> np.ndarray:
+        """The free coefficients (genes): per entry, in file order, ``num`` then ``den[1:]``."""
+        parts = []
+        for _, _, _, e in self.entries():
+            parts.append(e.num)
+            parts.append(e.den[1:])
+        return np.concatenate([np.asarray(p, float) for p in parts])
+
+    def with_vector(self, x: np.ndarray) -> ReducedOWFCoefficients:
+        """A copy whose free coefficients are ``x`` (layout of :meth:`to_vector`); structure kept."""
+        x = np.asarray(x, float).reshape(-1)
+        n = self.to_vector().size
+        if x.size != n:
+            raise ConfigError(f"reduced OWF gene vector needs {n} values, got {x.size}")
+        pos = 0
+        ch = {}
+        for name in CHANNELS:
+            rows = []
+            for row in self.channels[name]:
+                new = []
+                for e in row:
+                    nn, nd = len(e.num), len(e.den) - 1
+                    num = x[pos:pos + nn]
+                    den = np.concatenate([[1.0], x[pos + nn:pos + nn + nd]])
+                    pos += nn + nd
+                    new.append(ReducedEntry(e.origin_zeros, num, den))
+                rows.append(tuple(new))
+            ch[name] = tuple(rows)
+        return ReducedOWFCoefficients(ch, self.smoothing, self.design)
+
+    # ------------------------------------------------------------ I/O
+    def to_dict(self) -> dict:
+        """JSON-safe document (the file format of the module docstring)."""
+        chans = {}
+        for name, (ins, outs, _) in CHANNELS.items():
+            chans[name] = {"inputs": list(ins), "outputs": list(outs),
+                           "W": [[e.to_dict() for e in row] for row in self.channels[name]]}
+        return {"format": FORMAT, "version": VERSION, "smoothing_s": self.smoothing,
+                "channels": chans, "design": _jsonable(dict(self.design))}
+
+    @classmethod
+    def from_dict(cls, d: Mapping, where: str = "reduced OWF") -> ReducedOWFCoefficients:
+        """From the document of :meth:`to_dict`; unknown keys are errors."""
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"{where}: must be a JSON object")
+        allowed = {"format", "version", "smoothing_s", "channels", "design"}
+        unknown = set(d) - allowed
+        if unknown:
+            raise ConfigError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+        if d.get("format") != FORMAT:
+            raise ConfigError(f"{where}: 'format' must be '{FORMAT}', got {d.get('format')!r}")
+        if d.get("version") != VERSION:
+            raise ConfigError(f"{where}: unsupported 'version' {d.get('version')!r} (this build reads {VERSION})")
+        if "channels" not in d or not isinstance(d["channels"], Mapping):
+            raise ConfigError(f"{where}: missing table 'channels'")
+        chans = {}
+        for name, cd in d["channels"].items():
+            if name not in CHANNELS:
+                raise ConfigError(f"{where}: unknown channel '{name}'; channels are {list(CHANNELS)}")
+            if not isinstance(cd, Mapping):
+                raise ConfigError(f"{where}: channel '{name}' must be a table")
+            bad = set(cd) - {"inputs", "outputs", "W"}
+            if bad:
+                raise ConfigError(f"{where}: channel '{name}': unknown key(s) {sorted(bad)}; allowed: inputs, outputs, W")
+            ins, outs, _ = CHANNELS[name]
+            if "inputs" in cd and list(cd["inputs"]) != list(ins):
+                raise ConfigError(f"{where}: channel '{name}' inputs must be {list(ins)}, got {cd['inputs']!r}")
+            if "outputs" in cd and list(cd["outputs"]) != list(outs):
+                raise ConfigError(f"{where}: channel '{name}' outputs must be {list(outs)}, got {cd['outputs']!r}")
+            if "W" not in cd:
+                raise ConfigError(f"{where}: channel '{name}': missing 'W'")
+            W = cd["W"]
+            if not isinstance(W, list) or not all(isinstance(r, list) for r in W):
+                raise ConfigError(f"{where}: channel '{name}': 'W' must be a list of rows")
+            chans[name] = tuple(tuple(ReducedEntry.from_dict(e, f"{where}: channel '{name}' W[{i}][{j}]")
+                                      for j, e in enumerate(r)) for i, r in enumerate(W))
+        try:
+            return cls(chans, d.get("smoothing_s", 0.02), d.get("design", {}))
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
+
+    def save(self, path: str | Path) -> None:
+        """Write the JSON document to ``path``."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+
+    @classmethod
+    def load(cls, path: str | Path) -> ReducedOWFCoefficients:
+        """Read a file written by :meth:`save` (``washout design optimal --out``)."""
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"{path}: no such OWF design file") from None
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ConfigError(f"{path}: not a readable JSON file ({exc})") from None
+        return cls.from_dict(d, where=str(path))
+
+
+def stability_margin(coeffs: ReducedOWFCoefficients) -> float:
+    """Largest real part over all poles of a coefficient set, rad/s; >= 0 means unstable.
+
+    Cheap enough to screen genetic-algorithm candidates before simulating them.
+    """
+    return coeffs.max_pole_real()
+
+
+def _jsonable(v):
+    if isinstance(v, Mapping):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _jsonable(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    return v
+
+
+# ------------------------------------------------------------------------- reduction
+def frequency_grid(band: tuple[float, float] = BAND, n: int = 400) -> np.ndarray:
+    """Log-spaced frequencies over ``band`` (rad/s), shape (n,)."""
+    lo, hi = band
+    if not (0 < lo < hi and math.isfinite(hi)):
+        raise ConfigError(f"reduction band must be 0 < low < high rad/s, got {band!r}")
+    return np.logspace(math.log10(lo), math.log10(hi), int(n))
+
+
+def _ss_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
+    """Frequency response of a SISO state-space system at jw, shape (len(w),)."""
+    A, B, C, D = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    out = np.empty(w.size, complex)
+    # one Hessenberg-free solve per frequency is fast enough for n ~ 15
+    I = np.eye(n)
+    for k, wk in enumerate(w):
+        out[k] = (C @ np.linalg.solve(1j * wk * I - A, B))[0, 0] + D[0, 0]
+    return out
+
+
+def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
+                 band: tuple[float, float] = BAND, npts: int = 400) -> tuple[ReducedEntry, dict]:
+    """Reduce one filter entry W(s) = s^k R(s) to the paper's form s^k N(s) / D(s).
+
+    Parameters
+    ----------
+    rest : control.StateSpace
+        R(s) = W(s) / s^k, SISO, stable, strictly proper (relative degree at least k).
+    origin_zeros : int
+        k, kept exactly.
+    order : int
+        Degree of D(s) (the paper's 5).
+    band : (float, float)
+        Frequency band of the fit and of the error, rad/s.
+    npts : int
+        Number of log-spaced frequencies in the band.
+
+    Returns
+    -------
+    entry : ReducedEntry
+        The reduced entry, with ``error`` set.
+    info : dict
+        ``balred_error`` (worst relative error of the plain balanced reduction, before the
+        numerator is constrained), ``projected_error`` (after the least-squares numerator),
+        ``error`` (final), ``hsv`` (Hankel singular values of R).
+
+    Raises
+    ------
+    DesignError
+        If R is unstable or the reduction has a pole in the closed right half-plane.
+    """
+    k = int(origin_zeros)
+    nn = order - k                    # degree of N(s)
+    if nn < 0:
+        raise DesignError(f"cannot keep {k} zeros at s = 0 in a degree-{order} reduced entry")
+    w = frequency_grid(band, npts)
+    s = 1j * w
+    H = _ss_response(rest, w)
+    if np.any(np.abs(H) == 0):
+        raise DesignError("reduction: the filter entry vanishes inside the band; relative error undefined")
+    A = np.asarray(rest.A, float)
+    if np.any(np.linalg.eigvals(A).real >= 0):
+        raise DesignError("reduction: the filter entry is not stable, balanced reduction needs a stable system")
+    dc = float((np.asarray(rest.C) @ np.linalg.solve(-A, np.asarray(rest.B)))[0, 0] + float(rest.D[0, 0]))
+    n_full = A.shape[0]
+    # --- balanced singular perturbation (DC kept)
+    if n_full > order:
+        red = control.balred(rest, order, method="matchdc")
+    else:
+        red = rest
+    hsv = np.asarray(control.hsvd(rest), float) if n_full else np.zeros(0)
+    tfr = control.tf(red)
+    num0 = np.atleast_1d(np.asarray(tfr.num[0][0], float))
+    den0 = np.atleast_1d(np.asarray(tfr.den[0][0], float))
+    lead = den0[0]
+    num0, den0 = num0 / lead, den0 / lead
+    if den0.size - 1 < order:  # minimal realisation below the requested order: pad with fast poles
+        extra = order - (den0.size - 1)
+        pad = np.poly(-1e3 * np.ones(extra))
+        num0 = np.polymul(num0, pad) / 1.0
+        den0 = np.polymul(den0, pad)
+    balred_err = float(np.max(np.abs(np.polyval(num0, s) / np.polyval(den0, s) / H - 1.0)))
+    # --- numerator of the allowed degree by weighted linear least squares, DC held exactly:
+    # N(s) = sum_p n_p s^p, p = nn..1 free, n_0 = dc * d_0
+    Dv = np.polyval(den0, s)
+    target = 1.0 - dc * den0[-1] / (Dv * H)            # residual after the fixed n_0 term
+    cols = [s**p / (Dv * H) for p in range(nn, 0, -1)]
+    if cols:
+        M = np.stack(cols, axis=1)
+        Mr = np.vstack([M.real, M.imag])
+        br = np.concatenate([target.real, target.imag])
+        scale = np.maximum(np.linalg.norm(Mr, axis=0), 1e-300)
+        c = np.linalg.lstsq(Mr / scale, br, rcond=None)[0] / scale
+        num1 = np.concatenate([c, [dc * den0[-1]]])
+    else:
+        num1 = np.array([dc * den0[-1]])
+    proj_err = float(np.max(np.abs(np.polyval(num1, s) / Dv / H - 1.0)))
+
+    # --- refine all free coefficients together (DC held)
+    def unpack(x):
+        den = np.concatenate([[1.0], x[nn:]])
+        num = np.concatenate([x[:nn], [dc * den[-1]]])
+        return num, den
+
+    def resid(x):
+        num, den = unpack(x)
+        r = np.polyval(num, s) / np.polyval(den, s) / H - 1.0
+        return np.concatenate([r.real, r.imag])
+
+    x0 = np.concatenate([num1[:-1], den0[1:]])
+    best_num, best_den, best_err = num1, den0, proj_err
+    if not np.all(np.roots(den0).real < 0):
+        raise DesignError("reduction: the balanced reduction has a pole in the right half-plane")
+    try:
+        sol = optimize.least_squares(resid, x0, method="lm", x_scale="jac", xtol=1e-12, ftol=1e-12,
+                                     max_nfev=200 * (x0.size + 1))
+        num2, den2 = unpack(sol.x)
+        err2 = float(np.max(np.abs(np.polyval(num2, s) / np.polyval(den2, s) / H - 1.0)))
+        if np.all(np.roots(den2).real < 0) and err2 < best_err:
+            best_num, best_den, best_err = num2, den2, err2
+    except (ValueError, np.linalg.LinAlgError):  # keep the projected numerator
+        pass
+    entry = ReducedEntry(k, tuple(best_num), tuple(best_den), best_err)
+    return entry, {"balred_error": balred_err, "projected_error": proj_err, "error": best_err,
+                   "hsv": hsv.tolist()}
+
+
+def relative_error(entry: ReducedEntry, full: control.StateSpace | control.TransferFunction,
+                   band: tuple[float, float] = BAND, npts: int = 1000) -> float:
+    """Worst relative error |W_red(jw) / W(jw) - 1| over ``band`` against a full SISO entry."""
+    w = frequency_grid(band, npts)
+    Hf = _ss_response(control.ss(full), w)
+    return float(np.max(np.abs(entry(1j * w) / Hf - 1.0)))
+
+
+# ------------------------------------------------------------------------- realisation
+def _canonical(num: np.ndarray, den: np.ndarray, powers: tuple[int, ...]):
+    """Controllable canonical realisation of y_m = s^powers[m] num(s) / den(s) u.
+
+    ``den`` monic of degree n; every ``powers[m] + deg(num) <= n``. Returns (A, B, C, D) with
+    C (len(powers), n), D (len(powers), 1).
+    """
+    den = np.asarray(den, float)
+    n = den.size - 1
+    A = np.zeros((n, n))
+    A[:-1, 1:] = np.eye(n - 1)
+    A[-1, :] = -den[::-1][:-1]          # xi^(n) = u - sum d_i xi^(i)
+    B = np.zeros((n, 1))
+    B[-1, 0] = 1.0
+    num = np.asarray(num, float)
+    C = np.zeros((len(powers), n))
+    D = np.zeros((len(powers), 1))
+    coef = num[::-1]                     # coef[j]: coefficient of s^j
+    for m, pw in enumerate(powers):
+        for j, c in enumerate(coef):
+            q = j + pw
+            if q < n:
+                C[m, q] += c
+            elif q == n:
+                C[m, :] += c * A[-1, :]
+                D[m, 0] += c
+            else:
+                raise DesignError(f"reduced entry: output s^{pw} N(s)/D(s) is improper (deg {q} > {n})")
+    return A, B, C, D
+
+
+def lagged_outputs(A: np.ndarray, B: np.ndarray, rows: list[tuple[np.ndarray, np.ndarray, bool]],
+                   tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Put a first-order lag 1/(tau s + 1) on every input of x' = A x + B v and form outputs.
+
+    The composite system has input u, states [v (m), x (n)] with v' = (u - v) / tau, and one
+    output per entry of ``rows``: ``(c, d, differentiate)`` gives y = c x + d v, or, when
+    ``differentiate``, its exact time derivative c (A x + B v) + d (u - v) / tau, a proper
+    output even when ``d`` is not zero (this is how angular acceleration is formed).
+
+    Returns
+    -------
+    A, B, C, D : ndarray
+        Continuous state space, shapes (m + n, m + n), (m + n, m), (p, m + n), (p, m).
+    """
+    n, m = B.shape
+    Ac = np.zeros((m + n, m + n))
+    Ac[:m, :m] = -np.eye(m) / tau
+    Ac[m:, :m] = B
+    Ac[m:, m:] = A
+    Bc = np.zeros((m + n, m))
+    Bc[:m, :] = np.eye(m) / tau
+    C = np.zeros((len(rows), m + n))
+    D = np.zeros((len(rows), m))
+    for r, (c, d, diff) in enumerate(rows):
+        c = np.asarray(c, float).reshape(n)
+        d = np.asarray(d, float).reshape(m)
+        if diff:
+            C[r, :m] = c @ B - d / tau
+            C[r, m:] = c @ A
+            D[r] = d / tau
+        else:
+            C[r, :m] = d
+            C[r, m:] = c
+    return Ac, Bc, C, D
+
+
+def channel_system(name: str, W: tuple, tau: float):
+    """Continuous realisation of one reduced channel with its input lag.
+
+    Outputs, per channel output DoF in order: position (or angle), velocity (or rate),
+    acceleration (or angular acceleration). Returns (A, B, C, D).
+    """
+    ins, outs, kinds = CHANNELS[name]
+    m = len(ins)
+    blocks = []
+    for i in range(m):
+        for j in range(m):
+            e = W[i][j]
+            k = e.origin_zeros
+            if kinds[i] == "translational":   # pos = W/s^2, vel = W/s, acc = W
+                powers, diff_last = (k - 2, k - 1, k), False
+            else:                             # angle = W/s, rate = W, ang. acc = d/dt rate
+                powers, diff_last = (k - 1, k), True
+            Ae, Be, Ce, De = _canonical(np.asarray(e.num), np.asarray(e.den), powers)
+            blocks.append((i, j, Ae, Be, Ce, De, diff_last))
+    n = sum(b[2].shape[0] for b in blocks)
+    A = np.zeros((n, n))
+    B = np.zeros((n, m))
+    # one row set (3 signals) per output; differentiate the rotational acceleration
+    Cs = [np.zeros((3, n)) for _ in range(m)]
+    Ds = [np.zeros((3, m)) for _ in range(m)]
+    diff = [False] * m
+    p = 0
+    for i, j, Ae, Be, Ce, De, diff_last in blocks:
+        ne = Ae.shape[0]
+        A[p:p + ne, p:p + ne] = Ae
+        B[p:p + ne, j] = Be[:, 0]
+        if diff_last:
+            Cs[i][:2, p:p + ne] += Ce
+            Ds[i][:2, j] += De[:, 0]
+            Cs[i][2, p:p + ne] += Ce[1]      # placeholder: rate signal, differentiated below
+            Ds[i][2, j] += De[1, 0]
+            diff[i] = True
+        else:
+            Cs[i][:, p:p + ne] += Ce
+            Ds[i][:, j] += De[:, 0]
+        p += ne
+    rows = []
+    for i in range(m):
+        for r in range(3):
+            rows.append((Cs[i][r], Ds[i][r], diff[i] and r == 2))
+    return lagged_outputs(A, B, rows, tau)
+
+
+def cabin_system(channel_ss: Mapping[str, tuple], dt: float) -> DiscreteSS:
+    """Discrete 6-input, 18-output cabin system from continuous channel systems.
+
+    Parameters
+    ----------
+    channel_ss : mapping
+        Channel name -> continuous (A, B, C, D) whose inputs are the channel's cueing inputs and
+        whose outputs are [pos, vel, acc] per channel output DoF (as :func:`channel_system`).
+    dt : float
+        Sample interval, s (zero-order hold).
+
+    Returns
+    -------
+    DiscreteSS
+        Input u (6,) = scaled (fx, fy, fz + g, p, q, r); output [pose (6), vel (6), acc (6)].
+    """
+    parts = []
+    for name, (ins, outs, _) in CHANNELS.items():
+        A, B, C, D = channel_ss[name]
+        Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
+        parts.append((ins, outs, Ad, Bd, Cd, Dd))
+    n = sum(p[2].shape[0] for p in parts)
+    A = np.zeros((n, n))
+    B = np.zeros((n, 6))
+    C = np.zeros((18, n))
+    D = np.zeros((18, 6))
+    q = 0
+    for ins, outs, Ad, Bd, Cd, Dd in parts:
+        ne = Ad.shape[0]
+        A[q:q + ne, q:q + ne] = Ad
+        cols = [INPUT_INDEX[x] for x in ins]
+        B[q:q + ne, cols] = Bd
+        for i, dof in enumerate(outs):
+            d = DOF_INDEX[dof]
+            for r in range(3):   # pose, vel, acc rows
+                C[6 * r + d, q:q + ne] = Cd[3 * i + r]
+                D[6 * r + d, cols] = Dd[3 * i + r]
+        q += ne
+    return DiscreteSS(np.ascontiguousarray(A), np.ascontiguousarray(B), np.ascontiguousarray(C),
+                      np.ascontiguousarray(D), float(dt))

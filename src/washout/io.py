@@ -1,0 +1,44 @@
+"""Small file writers shared by the command line and reports (stages never do I/O)."""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+
+def write_columns(path: str | Path, columns: Mapping[str, np.ndarray], fmt: str = "%.10g") -> Path:
+    """Write equal-length named columns as CSV with a header row."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[k], float) for k in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
+    return path
+
+
+def _json_safe(v):
+    if isinstance(v, Mapping):
+        return {str(k): _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return _json_safe(v.tolist())
+    if isinstance(v, (np.floating, float)):
+        f = float(v)
+        return f if math.isfinite(f) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+def write_json(path: str | Path, obj) -> Path:
+    """Write ``obj`` as indented JSON; NaN and infinity become null."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_json_safe(obj), indent=2) + "\n")
+    return path

@@ -1,0 +1,671 @@
+"""The platform contract: protocol, result types and the driver shared by every platform.
+
+A platform turns a cabin pose trajectory into actuator commands and back:
+
+    cabin pose (lab frame) -> inverse kinematics (with branch continuity)
+        -> safety filter (actuator limits, braking, keep-out) -> actuator commands
+        -> forward kinematics of the commands -> achieved cabin pose
+
+Frames
+------
+*Lab frame*: fixed to the floor, origin at the pilot head's neutral position, x forward,
+y right, z down (aerospace). Cabin poses (:class:`washout.motion.CabinTrajectory`) are the pose
+of the pilot's head frame in this frame: x, y, z in m and Z-Y-X Euler angles roll, pitch, yaw
+in rad; zero is the neutral pose, cabin level.
+
+*Platform base frame*: the robot's own base frame (ABB convention: x forward, y left, z up,
+origin on the floor at the axis-1 centre line), or the hexapod's base frame (same axes). The two
+are related by a fixed rotation of 180 deg about x and the neutral head position ``h0``::
+
+    p_base = h0_base + F @ p_lab,      R_base = F @ R_lab,     F = diag(1, -1, -1)
+
+so y_lab = -y_base and z_lab = -z_base. ``F`` is its own inverse.
+
+Batch and streaming
+-------------------
+:meth:`ChainPlatform.drive` (batch, vectorised) and :meth:`ChainPlatform.streamer` (one sample
+at a time, for real time) run the same decision code. The numerical kernels in
+:mod:`washout.platform.serial`, :mod:`~washout.platform.hexapod` and
+:mod:`~washout.platform.safety` are written once against a tiny "ops" interface and evaluated
+either on numpy arrays (:data:`ARRAY_OPS`, the batch path) or on Python floats
+(:data:`SCALAR_OPS`, the streaming path, where numpy's per-call overhead would cost more than
+the arithmetic). The batch path verifies, block by block, that the streaming decision on each
+sample would have been the one it assumed (same branch, pass-through of the safety filter), and
+falls back to the streaming step on any sample where it would not; the two therefore agree to
+rounding (tested to 1e-9).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from ..errors import ConfigError, PlatformError
+from ..motion import DOF_NAMES, CabinTrajectory
+from .limits import PlatformLimits
+
+TWO_PI = 2.0 * math.pi
+NAN = float("nan")
+INF = float("inf")
+
+#: IK status codes per sample
+IK_OK = 0          #: a solution within the actuator ranges
+IK_OUT_OF_RANGE = 1  #: only solutions outside the actuator ranges (the safety filter clips them)
+IK_UNREACHABLE = 2  #: no solution at all (the safety filter holds and brakes)
+IK_NONFINITE = 3   #: the input pose was not finite (the safety filter holds and brakes)
+
+#: the lab <-> base rotation F = diag(1, -1, -1) (180 deg about x); F @ F = I
+LAB_TO_BASE = np.diag([1.0, -1.0, -1.0])
+LAB_TO_BASE.setflags(write=False)
+
+
+# --------------------------------------------------------------------------- numerical backends
+class _ScalarOps:
+    """Elementwise maths on Python floats (the streaming path).
+
+    Same results as :class:`_ArrayOps` up to the last bit of the libm functions; out-of-domain
+    arguments give NaN instead of raising, as numpy does.
+    """
+
+    sin = staticmethod(math.sin)
+    cos = staticmethod(math.cos)
+    atan2 = staticmethod(math.atan2)
+    hypot = staticmethod(math.hypot)
+
+    @staticmethod
+    def sqrt(x):
+        return math.sqrt(x) if x >= 0.0 else NAN
+
+    @staticmethod
+    def acos(x):
+        return math.acos(x) if -1.0 <= x <= 1.0 else NAN
+
+    @staticmethod
+    def floor(x):
+        return float(math.floor(x)) if -1e300 < x < 1e300 else x
+
+    @staticmethod
+    def isfinite(x):
+        return -INF < x < INF
+
+    @staticmethod
+    def where(c, a, b):
+        return a if c else b
+
+    @staticmethod
+    def minimum(a, b):
+        return a if a <= b else b
+
+    @staticmethod
+    def maximum(a, b):
+        return a if a >= b else b
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return lo if x < lo else (hi if x > hi else x)
+
+    @staticmethod
+    def logical_not(c):
+        return not c
+
+    @staticmethod
+    def argmin_first(values):
+        """Index of the first smallest of a list of values (ties: the first)."""
+        best, k = values[0], 0
+        for i in range(1, len(values)):
+            if values[i] < best:
+                best, k = values[i], i
+        return k
+
+    @staticmethod
+    def take(values, k):
+        return values[k]
+
+    @staticmethod
+    def full_like(ref, value):
+        return value
+
+
+class _ArrayOps:
+    """The same operations on numpy arrays (the batch path); call inside ``np.errstate``."""
+
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    atan2 = staticmethod(np.arctan2)
+    hypot = staticmethod(np.hypot)
+    sqrt = staticmethod(np.sqrt)
+    acos = staticmethod(np.arccos)
+    floor = staticmethod(np.floor)
+    isfinite = staticmethod(np.isfinite)
+    where = staticmethod(np.where)
+    minimum = staticmethod(np.minimum)
+    maximum = staticmethod(np.maximum)
+    clip = staticmethod(lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi))
+    logical_not = staticmethod(np.logical_not)
+
+    @staticmethod
+    def argmin_first(values):
+        return np.argmin(np.stack(values, axis=0), axis=0)
+
+    @staticmethod
+    def take(values, k):
+        st = np.stack(values, axis=0)
+        return np.take_along_axis(st, np.asarray(k)[None, ...], axis=0)[0]
+
+    @staticmethod
+    def full_like(ref, value):
+        return np.full(np.shape(ref), value)
+
+
+SCALAR_OPS = _ScalarOps()
+ARRAY_OPS = _ArrayOps()
+
+
+# --------------------------------------------------------------------------- small transforms
+def lab_pose_to_base(h0: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Head pose in the lab frame -> head position and rotation in the platform base frame.
+
+    Parameters
+    ----------
+    h0 : ndarray, shape (3,)
+        Neutral head position in the base frame, m.
+    pose : ndarray, shape (n, 6)
+        x, y, z (m) and roll, pitch, yaw (rad) in the lab frame.
+
+    Returns
+    -------
+    p : ndarray, shape (n, 3)
+        Head position in the base frame, m.
+    R : ndarray, shape (n, 3, 3)
+        Head-to-base rotation.
+    """
+    from ..rotations import euler_to_matrix
+
+    pose = np.asarray(pose, float)
+    p = h0 + pose[:, :3] * np.array([1.0, -1.0, -1.0])
+    R = euler_to_matrix(pose[:, 3:])
+    R[:, 1, :] *= -1.0
+    R[:, 2, :] *= -1.0
+    return p, R
+
+
+def euler_from_rows(ops, r10, r20, r21, r22, r00):
+    """Z-Y-X Euler angles from entries of a body-to-lab rotation (either backend)."""
+    phi = ops.atan2(r21, r22)
+    theta = -ops.atan2(r20, ops.sqrt(r21 * r21 + r22 * r22))
+    psi = ops.atan2(r10, r00)
+    return phi, theta, psi
+
+
+def base_to_lab_pose(ops, h0, R, p):
+    """Head pose in the lab frame from the head's rotation R (9 entries, row-major) and position
+    p (3 entries) in the base frame; returns the 6 pose components (either backend)."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+    # R_lab = F R_base: negate rows 1 and 2
+    phi, theta, psi = euler_from_rows(ops, -r10, -r20, -r21, -r22, r00)
+    return (p[0] - h0[0], -(p[1] - h0[1]), -(p[2] - h0[2]), phi, theta, psi)
+
+
+# --------------------------------------------------------------------------- limits and results
+def _vec(name: str, v, n: int = 6) -> np.ndarray:
+    a = np.array(v, dtype=float).reshape(-1)
+    if a.size != n:
+        raise ConfigError(f"'{name}' needs {n} values, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"'{name}' has a non-finite value: {a.tolist()}")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class ActuatorLimits:
+    """Actuator-space limits enforced by the safety filter.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Column names with units, e.g. ``("q1_rad", ..., "q6_rad")`` or ``("l1_m", ...)``.
+    lower, upper : array_like, shape (6,)
+        Hard position limits (rad or m).
+    vel : array_like, shape (6,)
+        Speed limits (rad/s or m/s), positive.
+    acc : array_like, shape (6,)
+        Acceleration limits (rad/s^2 or m/s^2), positive.
+    margin : array_like, shape (6,)
+        Distance kept from the hard limits; the filter enforces ``[lower + margin, upper - margin]``.
+    unit : str
+        ``"rad"`` or ``"m"``.
+    """
+
+    names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+    margin: np.ndarray
+    unit: str = "rad"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(self.names))
+        if len(self.names) != 6:
+            raise ConfigError(f"actuator limits need 6 names, got {len(self.names)}")
+        for name in ("lower", "upper", "vel", "acc", "margin"):
+            object.__setattr__(self, name, _vec(name, getattr(self, name)))
+        if np.any(self.vel <= 0) or np.any(self.acc <= 0):
+            raise ConfigError(f"actuator speed and acceleration limits must be positive, got "
+                              f"vel={self.vel.tolist()}, acc={self.acc.tolist()}")
+        if np.any(self.margin < 0):
+            raise ConfigError(f"actuator limit margins must be >= 0, got {self.margin.tolist()}")
+        if np.any(self.lower + self.margin >= self.upper - self.margin):
+            raise ConfigError("actuator limits need lower + margin < upper - margin, got "
+                              f"lower={self.lower.tolist()}, upper={self.upper.tolist()}, "
+                              f"margin={self.margin.tolist()}")
+        if self.unit not in ("rad", "m"):
+            raise ConfigError(f"actuator unit must be 'rad' or 'm', got {self.unit!r}")
+
+    @property
+    def lower_safe(self) -> np.ndarray:
+        """(6,) lower limit the filter enforces: ``lower + margin``."""
+        return self.lower + self.margin
+
+    @property
+    def upper_safe(self) -> np.ndarray:
+        """(6,) upper limit the filter enforces: ``upper - margin``."""
+        return self.upper - self.margin
+
+    def to_dict(self) -> dict:
+        return {"names": list(self.names), "unit": self.unit, "lower": self.lower.tolist(),
+                "upper": self.upper.tolist(), "vel": self.vel.tolist(), "acc": self.acc.tolist(),
+                "margin": self.margin.tolist()}
+
+
+SAFETY_KINDS = ("position", "speed", "acceleration", "keep_out", "hold")
+
+
+@dataclass(frozen=True, eq=False)
+class SafetyReport:
+    """What the safety filter changed.
+
+    Attributes
+    ----------
+    samples : int
+        Samples filtered.
+    samples_limited : int
+        Samples whose command differs from the inverse-kinematics target (or that had none).
+    limited_by : dict of str to int
+        Samples on which each constraint was the binding one on at least one actuator:
+        ``position`` (position limit including braking before it), ``speed``, ``acceleration``,
+        ``keep_out`` (the keep-out check refused the step), ``hold`` (no valid target: held and
+        braked).
+    max_violation : dict of str to list of float
+        Largest amount per actuator by which the *requested* motion broke each limit (and the
+        filter removed): ``position`` beyond the margin-reduced range (rad or m), ``speed``
+        (rad/s or m/s), ``acceleration`` (rad/s^2 or m/s^2).
+    max_correction : list of float
+        Largest |target - command| per actuator over samples with a finite target.
+    input : dict of str to int
+        Inverse-kinematics outcome counts: ``out_of_range`` (only solutions outside the
+        actuator ranges), ``unreachable`` (no solution), ``nonfinite`` (input not finite).
+    names : tuple of str
+        Actuator names, for the lists above.
+    """
+
+    samples: int
+    samples_limited: int
+    limited_by: dict
+    max_violation: dict
+    max_correction: list
+    input: dict = field(default_factory=dict)
+    names: tuple = ()
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable form (plain ints, floats, lists)."""
+        return {
+            "samples": int(self.samples),
+            "samples_limited": int(self.samples_limited),
+            "fraction_limited": (float(self.samples_limited) / self.samples) if self.samples else 0.0,
+            "limited_by": {k: int(v) for k, v in self.limited_by.items()},
+            "max_violation_removed": {k: [float(x) for x in v] for k, v in self.max_violation.items()},
+            "max_correction": [float(x) for x in self.max_correction],
+            "input": {k: int(v) for k, v in self.input.items()},
+            "actuators": list(self.names),
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class PlatformRun:
+    """A trajectory driven through a platform.
+
+    Attributes
+    ----------
+    platform : str
+        Platform name.
+    t : ndarray, shape (n,)
+        Time, s (uniform).
+    actuators : ndarray, shape (n, 6)
+        Filtered actuator commands (rad or m).
+    actuator_vel : ndarray, shape (n, 6)
+        Backward differences of ``actuators`` (sample 0 from the rest state at neutral): the
+        speeds the filter bounds, rad/s or m/s.
+    actuator_acc : ndarray, shape (n, 6)
+        Backward differences of ``actuator_vel``, rad/s^2 or m/s^2.
+    achieved_pose : ndarray, shape (n, 6)
+        Head pose from forward kinematics of ``actuators``, in the lab frame relative to
+        neutral (the convention of :attr:`washout.motion.CabinTrajectory.pose`).
+    target : ndarray, shape (n, 6)
+        Inverse-kinematics target before the filter (NaN where there was none).
+    ik_status : ndarray of int8, shape (n,)
+        ``IK_OK``, ``IK_OUT_OF_RANGE``, ``IK_UNREACHABLE`` or ``IK_NONFINITE`` per sample.
+    safety : SafetyReport
+    limits : ActuatorLimits
+    """
+
+    platform: str
+    t: np.ndarray
+    actuators: np.ndarray
+    actuator_vel: np.ndarray
+    actuator_acc: np.ndarray
+    achieved_pose: np.ndarray
+    target: np.ndarray
+    ik_status: np.ndarray
+    safety: SafetyReport
+    limits: ActuatorLimits
+
+    @property
+    def n(self) -> int:
+        return self.t.size
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        return self.limits.names
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Columns of ``joints.csv``: ``time_s``, positions, then speeds, then accelerations.
+
+        Robot: ``q1_rad..q6_rad``, ``dq1_radps..``, ``ddq1_radps2..``; hexapod: ``l1_m..``,
+        ``dl1_mps..``, ``ddl1_mps2..``.
+        """
+        out = {"time_s": self.t}
+        vu, au = ("radps", "radps2") if self.limits.unit == "rad" else ("mps", "mps2")
+        for j, name in enumerate(self.limits.names):
+            out[name] = self.actuators[:, j]
+        for j, name in enumerate(self.limits.names):
+            out[f"d{name.split('_')[0]}_{vu}"] = self.actuator_vel[:, j]
+        for j, name in enumerate(self.limits.names):
+            out[f"dd{name.split('_')[0]}_{au}"] = self.actuator_acc[:, j]
+        return out
+
+    def trajectory(self) -> CabinTrajectory:
+        """The achieved cabin motion, differentiated numerically."""
+        return CabinTrajectory.from_poses(self.t, self.achieved_pose)
+
+
+@runtime_checkable
+class Platform(Protocol):
+    """What the pipeline needs from a motion platform."""
+
+    name: str
+    actuator_names: tuple[str, ...]
+
+    @property
+    def limits(self) -> ActuatorLimits: ...
+
+    @property
+    def neutral_actuators(self) -> np.ndarray: ...
+
+    def envelope(self) -> PlatformLimits: ...
+
+    def inverse(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+    def forward(self, actuators: np.ndarray) -> np.ndarray: ...
+
+    def drive(self, t: np.ndarray, pose: np.ndarray) -> PlatformRun: ...
+
+    def streamer(self, dt: float) -> Any: ...
+
+
+# --------------------------------------------------------------------------- the shared chain
+def check_time(t: np.ndarray, pose: np.ndarray) -> float:
+    """Validate a batch input and return its sample interval (s)."""
+    t = np.asarray(t, float).reshape(-1)
+    if t.size == 0:
+        raise ConfigError("platform input is empty")
+    if pose.shape != (t.size, 6):
+        raise ConfigError(f"platform pose must have shape ({t.size}, 6), got {pose.shape}")
+    if not np.all(np.isfinite(t)):
+        raise ConfigError("platform input time has non-finite values")
+    if t.size == 1:
+        raise ConfigError("platform input needs at least two samples to define the sample interval")
+    d = np.diff(t)
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    if not dt > 0 or np.max(np.abs(d - dt)) > 1e-6 * dt:
+        raise ConfigError("platform input time must be strictly increasing and uniform "
+                          f"(dt spread {float(np.ptp(d)) if d.size else 0.0:.3g} s); resample first")
+    return dt
+
+
+def backward_differences(q0: np.ndarray, v0: np.ndarray, q: np.ndarray, dt: float):
+    """Speeds and accelerations as the filter defines them, from a rest state (q0, v0)."""
+    prev = np.vstack([q0[None, :], q[:-1]])
+    vel = (q - prev) / dt
+    vprev = np.vstack([v0[None, :], vel[:-1]])
+    acc = (vel - vprev) / dt
+    return vel, acc
+
+
+@dataclass(frozen=True)
+class StreamState:
+    """Explicit state of a :class:`PlatformStreamer` (all tuples of floats, immutable).
+
+    Attributes
+    ----------
+    ik : tuple
+        Inverse-kinematics state (the previous target, for branch continuity).
+    filter : tuple
+        Safety-filter state (position, speed, counters).
+    fk : tuple
+        Forward-kinematics state (warm start of a numerical solver, if any).
+    ik_counts : tuple of int
+        Samples with IK status 1, 2, 3 so far.
+    """
+
+    ik: tuple
+    filter: Any
+    fk: tuple
+    ik_counts: tuple = (0, 0, 0)
+
+
+class PlatformStreamer:
+    """One sample at a time through a platform: IK, branch choice, safety filter, FK.
+
+    Obtain one from ``platform.streamer(dt)``. ``step(pose6)`` returns the actuator command
+    (6,) and the achieved head pose (6,) in the lab frame. The state is explicit: ``state``
+    returns an immutable snapshot and ``with_state(s)`` a streamer resumed from it.
+    """
+
+    def __init__(self, platform: ChainPlatform, dt: float):
+        self.platform = platform
+        self.dt = float(dt)
+        if not (self.dt > 0 and math.isfinite(self.dt)):
+            raise ConfigError(f"streamer dt must be a positive number of seconds, got {dt!r}")
+        self.filter = platform.safety_filter(self.dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest at the neutral pose."""
+        self.filter.reset()
+        self._ik = self.platform._ik_initial_state()
+        self._fk = self.platform._fk_initial_state()
+        self._counts = [0, 0, 0]
+
+    @property
+    def state(self) -> StreamState:
+        return StreamState(self._ik, self.filter.state, self._fk, tuple(self._counts))
+
+    def with_state(self, state: StreamState) -> PlatformStreamer:
+        """A new streamer on the same platform, resumed from ``state``."""
+        s = PlatformStreamer(self.platform, self.dt)
+        s._ik = state.ik
+        s.filter = s.filter.with_state(state.filter)
+        s._fk = state.fk
+        s._counts = list(state.ik_counts)
+        return s
+
+    def step(self, pose) -> tuple[np.ndarray, np.ndarray]:
+        """One cabin pose (6,) -> (actuator command (6,), achieved pose (6,))."""
+        plat = self.platform
+        p = [float(x) for x in pose]
+        if len(p) != 6:
+            raise ConfigError(f"streamer pose needs 6 values, got {len(p)}")
+        target, status, self._ik = plat._ik_step(p, self._ik)
+        if status:
+            self._counts[status - 1] += 1
+        q = self.filter.step(target, status <= IK_OUT_OF_RANGE)
+        achieved, self._fk = plat._fk_step(q, self._fk, p, status)
+        return np.array(q), np.array(achieved)
+
+    def report(self) -> SafetyReport:
+        """Safety report of everything streamed since the last reset."""
+        return self.filter.report(ik_counts=self._counts)
+
+
+class ChainPlatform:
+    """Base of the platforms: the batch driver and the streamer over the platform's kernels.
+
+    A subclass provides ``name``, ``limits``, ``neutral_actuators``, ``safety_filter(dt)``,
+    ``_ik_batch``, ``_ik_step``, ``_ik_initial_state``, ``_fk_batch``, ``_fk_step``,
+    ``_fk_initial_state``, ``inverse``, ``forward`` and ``_compute_envelope``.
+    """
+
+    name: str = "platform"
+    _envelope: PlatformLimits | None = None
+
+    @property
+    def actuator_names(self) -> tuple[str, ...]:
+        return self.limits.names
+
+    def envelope(self) -> PlatformLimits:
+        """Per-DoF envelope around neutral, computed from the kinematics once and cached."""
+        if self._envelope is None:
+            self._envelope = self._compute_envelope()
+        return self._envelope
+
+    def streamer(self, dt: float) -> PlatformStreamer:
+        """A streaming driver at sample interval ``dt`` (s), at rest at neutral."""
+        return PlatformStreamer(self, dt)
+
+    def drive(self, t: np.ndarray, pose: np.ndarray) -> PlatformRun:
+        """Drive a whole cabin trajectory: IK with branch continuity, safety filter, FK.
+
+        Parameters
+        ----------
+        t : ndarray, shape (n,)
+            Uniform time, s.
+        pose : ndarray, shape (n, 6)
+            Head pose in the lab frame (x, y, z m; roll, pitch, yaw rad), may contain
+            unreachable or non-finite samples (held and braked).
+
+        Returns
+        -------
+        PlatformRun
+            Starts from rest at the neutral pose, like :meth:`streamer`; agrees with streaming
+            sample by sample to 1e-9.
+        """
+        t = np.asarray(t, float).reshape(-1)
+        pose = np.asarray(pose, float)
+        dt = check_time(t, pose)
+        target, status = self._ik_batch(pose)
+        filt = self.safety_filter(dt)
+        q0, v0 = filt.q0.copy(), np.zeros(6)
+        q = filt.run(target, status <= IK_OUT_OF_RANGE)
+        achieved = self._fk_batch(q, pose, status)
+        vel, acc = backward_differences(q0, v0, q, dt)
+        counts = [int(np.count_nonzero(status == s)) for s in (1, 2, 3)]
+        tgt = np.where((status <= IK_OUT_OF_RANGE)[:, None], target, np.nan)
+        return PlatformRun(self.name, t, q, vel, acc, achieved, tgt, status.astype(np.int8),
+                           filt.report(ik_counts=counts), self.limits)
+
+    # helpers for subclasses
+    def _envelope_from_ranges(self, lo, hi, vel, acc, source) -> PlatformLimits:
+        return PlatformLimits(lo, hi, vel, acc, source=source)
+
+
+def describe_envelope(env: PlatformLimits) -> list[str]:
+    """Human-readable table of an envelope (degrees for angles, an I/O edge)."""
+    from ..units import DEG
+
+    lines = [f"{'dof':<6} {'min':>9} {'max':>9} {'vel_max':>9} {'acc_max':>9}  unit"]
+    for j, name in enumerate(DOF_NAMES):
+        k = 1.0 if j < 3 else 1.0 / DEG
+        unit = "m, m/s, m/s^2" if j < 3 else "deg, deg/s, deg/s^2"
+        lines.append(f"{name:<6} {env.pose_min[j] * k:>9.3f} {env.pose_max[j] * k:>9.3f} "
+                     f"{env.vel_max[j] * k:>9.3f} {env.acc_max[j] * k:>9.3f}  {unit}")
+    return lines
+
+
+def require_finite_vector(name: str, v, n: int = 6) -> np.ndarray:
+    """A finite float vector of length n, else a PlatformError naming it."""
+    a = np.asarray(v, dtype=float).reshape(-1)
+    if a.size != n:
+        raise PlatformError(f"{name} needs {n} values, got {a.size}")
+    if not np.all(np.isfinite(a)):
+        raise PlatformError(f"{name} must be finite, got {a.tolist()}")
+    return a
+
+
+# --------------------------------------------------------------------------- model-file helpers
+def check_keys(d: dict, where: str, required: set | tuple, optional: set | tuple = ()) -> None:
+    """Raise ConfigError for unknown or missing keys of a model-file table."""
+    if not isinstance(d, dict):
+        raise ConfigError(f"{where} must be a table, got {type(d).__name__}")
+    allowed = set(required) | set(optional)
+    unknown = set(d) - allowed
+    if unknown:
+        raise ConfigError(f"unknown key(s) {sorted(unknown)} in {where}; allowed: {sorted(allowed)}")
+    missing = set(required) - set(d)
+    if missing:
+        raise ConfigError(f"missing key(s) {sorted(missing)} in {where}")
+
+
+def model_vector(d: dict, key: str, where: str, n: int, scale: float = 1.0) -> np.ndarray:
+    """A finite vector of n numbers from a model-file table, times ``scale`` (unit to SI)."""
+    v = d[key]
+    if not isinstance(v, (list, tuple)) or len(v) != n or not all(isinstance(x, (int, float)) for x in v):
+        raise ConfigError(f"{where}.{key} must be a list of {n} numbers, got {v!r}")
+    a = np.array(v, dtype=float) * scale
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"{where}.{key} must be finite, got {v!r}")
+    return a
+
+
+def model_number(d: dict, key: str, where: str, scale: float = 1.0, positive: bool = False) -> float:
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{where}.{key} must be a finite number, got {v!r}")
+    if positive and not v > 0:
+        raise ConfigError(f"{where}.{key} must be positive, got {v!r}")
+    return float(v) * scale
+
+
+def load_model_file(path) -> dict:
+    """Read a platform model TOML file (ConfigError naming the file on any problem)."""
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        with p.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"platform model file not found: {p}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"platform model file {p} is not valid TOML: {exc}") from None
+
+
+def packaged_model(name: str):
+    """Path of a model file shipped in ``washout/platform/models``."""
+    from importlib import resources
+
+    return resources.files("washout.platform").joinpath("models", name)

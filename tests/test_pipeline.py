@@ -1,0 +1,91 @@
+"""The chain end to end: batch and streaming agree, metrics are sane and JSON-safe."""
+import json
+
+import numpy as np
+import pytest
+
+from washout.evaluation import false_cue_mask, perception_metrics
+from washout.motion import CabinTrajectory
+from washout.perception import telban_cardullo
+from washout.pipeline import Pipeline, run_chain
+from washout.scenarios import available, make_trace
+
+SYNTH = ["surge_step", "pitch_doublet", "roll_sine", "coordinated_turn"]
+
+
+@pytest.mark.parametrize("name", SYNTH)
+def test_classical_inside_envelope(name):
+    assert run_chain(make_trace(name)).metrics.envelope_ok
+
+
+@pytest.mark.parametrize("name", ["surge_step", "pitch_doublet"])
+def test_classical_better_than_no_motion(name):
+    # (not on the roll scenarios: a cabin roll leaks gravity into a false sway cue that a
+    # coordinated aircraft roll does not have; docs/classical.md gives the numbers)
+    tr = make_trace(name)
+    res = run_chain(tr)
+    # with no motion at all the simulator pilot senses only 1 g at rest
+    ves = telban_cardullo()
+    still = ves.sense(np.tile([0, 0, -9.81], (tr.n, 1)), np.zeros((tr.n, 3)), tr.dt)
+    base = perception_metrics(tr.t, res.sensed_aircraft, still, ves)
+    err = sum(res.metrics.perception[a]["rmse"] / ves.threshold(a) for a in res.metrics.perception)
+    err0 = sum(base[a]["rmse"] / ves.threshold(a) for a in base)
+    assert err < err0
+
+
+def test_streaming_equals_batch():
+    tr = make_trace("coordinated_turn", duration=10.0)
+    res = run_chain(tr)
+    p = Pipeline(tr.dt)
+    outs = [p.step(f, w) for f, w in zip(tr.f, tr.w)]
+    assert np.max(np.abs(np.array([o.sensed_sim for o in outs]) - res.sensed_sim)) < 1e-9
+    assert np.max(np.abs(np.array([o.sensed_aircraft for o in outs]) - res.sensed_aircraft)) < 1e-9
+    assert np.max(np.abs(np.array([o.cabin.pose for o in outs]) - res.cabin.pose)) < 1e-9
+    p.reset()
+    again = p.step(tr.f[0], tr.w[0])
+    np.testing.assert_allclose(again.sensed_sim, outs[0].sensed_sim, atol=1e-12)
+
+
+def test_metrics_json_safe_and_complete():
+    res = run_chain(make_trace("surge_step"))
+    d = json.loads(json.dumps(res.metrics.to_dict(), allow_nan=False))
+    for axis in ("fx", "fy", "fz", "p", "q", "r"):
+        assert set(d["perception"][axis]) >= {"rmse", "correlation", "max_abs_error", "false_cue_fraction", "iae"}
+    for dof in ("x", "y", "z", "roll", "pitch", "yaw"):
+        assert set(d["platform"][dof]) >= {"max_abs", "max_abs_velocity", "max_abs_acceleration"}
+    assert d["perception"]["fy"]["correlation"] is None  # no sway signal: undefined, not NaN
+    assert d["perception"]["fx"]["correlation"] > 0.5
+    assert d["objective"] > 0
+
+
+def test_identical_motion_scores_perfectly():
+    tr = make_trace("roll_sine")
+    ves = telban_cardullo()
+    s = ves.sense(tr.f, tr.w, tr.dt)
+    m = perception_metrics(tr.t, s, s, ves)
+    assert m["p"]["rmse"] == 0 and m["p"]["correlation"] == pytest.approx(1.0)
+    assert m["p"]["false_cue_fraction"] == 0
+
+
+def test_false_cue_definition():
+    th = 1.0
+    ac = np.array([0.0, 2.0, 2.0, -2.0, 0.5])
+    sim = np.array([1.5, 1.5, -1.5, -1.5, 0.5])
+    # felt with aircraft below threshold; right; opposite sign; right; not felt
+    assert false_cue_mask(sim, ac, th).tolist() == [True, False, True, False, False]
+
+
+def test_envelope_violation_detected():
+    from washout.platform.limits import default_limits
+
+    t = np.arange(100) * 0.01
+    pose = np.zeros((100, 6))
+    pose[50:, 0] = 1.0  # 1 m jump: outside +-0.6 m and far too fast
+    rep = default_limits().check(CabinTrajectory.from_poses(t, pose))
+    assert not rep.ok and not rep.per_dof["x"]["pose_ok"] and not rep.per_dof["x"]["velocity_ok"]
+    assert rep.per_dof["y"]["pose_ok"]
+
+
+def test_scenarios_listed():
+    names = [i.name for i in available()]
+    assert set(SYNTH) <= set(names)
