@@ -715,7 +715,10 @@ class OptimalWashout:
     dt : float
         Sample interval, s.
     system : DiscreteSS
-        Input u (6,) = scaled (fx, fy, fz + g, p, q, r); output [pose (6), vel (6), acc (6)].
+        The channels' block-diagonal stack (:func:`washout.cueing.owf_reduce.cabin_system`):
+        inputs in channel order (fx, q, fy, p, fz + g, r), outputs [pos, vel, acc] per channel
+        DoF; ``step`` and ``run`` map them from and to the cueing input (fx, fy, fz + g, p, q, r)
+        and the cabin's pose, vel, acc (x, y, z, roll, pitch, yaw).
     form : {'full', 'reduced'}
     info : dict, optional
         What ``params()`` reports.
@@ -735,6 +738,7 @@ class OptimalWashout:
         self.form = form
         self._info = dict(info or {})
         self._lin = LinearStage(system)
+        self._coeffs = None
         rho = np.max(np.abs(np.linalg.eigvals(system.A))) if system.nstates else 0.0
         if rho >= 1.0:
             raise DesignError(f"discrete optimal washout filter is not stable (spectral radius {rho:.6g})")
@@ -812,18 +816,19 @@ class OptimalWashout:
 
     @property
     def system(self) -> DiscreteSS:
-        """The discrete 6-input, 18-output system that is run."""
+        """The discrete system that is run (channel order, see the class docstring)."""
         return self._lin.sys
 
     def step(self, u: np.ndarray) -> CabinState:
         """One sample of scaled cueing input u (6,) -> cabin state (pose, vel, acc)."""
-        y = self._lin.step(np.asarray(u, float).reshape(6))
+        y = self._lin.step(np.asarray(u, float).reshape(6)[red.INPUT_ORDER])[red.OUTPUT_ROWS]
         return CabinState(y[:6], y[6:12], y[12:])
 
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace: U (n, 6) scaled cueing input -> CabinTrajectory (the state is advanced)."""
         U = np.asarray(U, float).reshape(-1, 6)
-        Y, xend = self._lin.run(U)
+        Y, xend = self._lin.run(U[:, red.INPUT_ORDER])
+        Y = Y[:, red.OUTPUT_ROWS]
         self._lin.reset(xend)
         if t is None:
             t = self.dt * np.arange(U.shape[0])

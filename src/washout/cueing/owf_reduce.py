@@ -47,10 +47,10 @@ from types import MappingProxyType
 
 import control
 import numpy as np
-from scipy import optimize, signal
+from scipy import optimize
 
 from ..errors import ConfigError, DesignError
-from ..lti import DiscreteSS
+from ..lti import DiscreteSS, block_diag_ss, discretize
 
 FORMAT = "washout-owf-reduced"
 VERSION = 1
@@ -418,7 +418,7 @@ def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
     info : dict
         ``balred_error`` (worst relative error of the plain balanced reduction, before the
         numerator is constrained), ``projected_error`` (after the least-squares numerator),
-        ``error`` (final), ``hsv`` (Hankel singular values of R).
+        ``error`` (final).
 
     Raises
     ------
@@ -444,7 +444,6 @@ def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
         red = control.balred(rest, order, method="matchdc")
     else:
         red = rest
-    hsv = np.asarray(control.hsvd(rest), float) if n_full else np.zeros(0)
     tfr = control.tf(red)
     num0 = np.atleast_1d(np.asarray(tfr.num[0][0], float))
     den0 = np.atleast_1d(np.asarray(tfr.den[0][0], float))
@@ -497,8 +496,7 @@ def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
     except (ValueError, np.linalg.LinAlgError):  # keep the projected numerator
         pass
     entry = ReducedEntry(k, tuple(best_num), tuple(best_den), best_err)
-    return entry, {"balred_error": balred_err, "projected_error": proj_err, "error": best_err,
-                   "hsv": hsv.tolist()}
+    return entry, {"balred_error": balred_err, "projected_error": proj_err, "error": best_err}
 
 
 def relative_error(entry: ReducedEntry, full: control.StateSpace | control.TransferFunction,
@@ -624,8 +622,26 @@ def channel_system(name: str, W: tuple, tau: float):
     return lagged_outputs(A, B, rows, tau)
 
 
+#: cueing-input columns in channel order, and the channel-order row of each of the 18 cabin outputs
+def _permutations() -> tuple[np.ndarray, np.ndarray]:
+    in_perm = []
+    out_rows = np.empty(18, int)
+    row = 0
+    for ins, outs, _ in CHANNELS.values():
+        in_perm += [INPUT_INDEX[x] for x in ins]
+        for dof in outs:
+            d = DOF_INDEX[dof]
+            for r in range(3):          # pose, vel, acc
+                out_rows[6 * r + d] = row + r
+            row += 3
+    return np.array(in_perm), out_rows
+
+
+INPUT_ORDER, OUTPUT_ROWS = _permutations()
+
+
 def cabin_system(channel_ss: Mapping[str, tuple], dt: float) -> DiscreteSS:
-    """Discrete 6-input, 18-output cabin system from continuous channel systems.
+    """Discrete cabin system from continuous channel systems, as a block-diagonal stack.
 
     Parameters
     ----------
@@ -633,34 +649,17 @@ def cabin_system(channel_ss: Mapping[str, tuple], dt: float) -> DiscreteSS:
         Channel name -> continuous (A, B, C, D) whose inputs are the channel's cueing inputs and
         whose outputs are [pos, vel, acc] per channel output DoF (as :func:`channel_system`).
     dt : float
-        Sample interval, s (zero-order hold).
+        Sample interval, s. Discretised by :func:`washout.lti.discretize` (the chain's method).
 
     Returns
     -------
     DiscreteSS
-        Input u (6,) = scaled (fx, fy, fz + g, p, q, r); output [pose (6), vel (6), acc (6)].
+        Inputs in channel order, ``u[:, INPUT_ORDER]`` (fx, q, fy, p, fz + g, r); outputs in
+        channel order, of which ``y[OUTPUT_ROWS]`` is [pose (6), vel (6), acc (6)] in the cabin's
+        DoF order (x, y, z, roll, pitch, yaw). Each channel is one block (run on its own).
     """
     parts = []
-    for name, (ins, outs, _) in CHANNELS.items():
+    for name in CHANNELS:
         A, B, C, D = channel_ss[name]
-        Ad, Bd, Cd, Dd, _ = signal.cont2discrete((A, B, C, D), dt, method="zoh")
-        parts.append((ins, outs, Ad, Bd, Cd, Dd))
-    n = sum(p[2].shape[0] for p in parts)
-    A = np.zeros((n, n))
-    B = np.zeros((n, 6))
-    C = np.zeros((18, n))
-    D = np.zeros((18, 6))
-    q = 0
-    for ins, outs, Ad, Bd, Cd, Dd in parts:
-        ne = Ad.shape[0]
-        A[q:q + ne, q:q + ne] = Ad
-        cols = [INPUT_INDEX[x] for x in ins]
-        B[q:q + ne, cols] = Bd
-        for i, dof in enumerate(outs):
-            d = DOF_INDEX[dof]
-            for r in range(3):   # pose, vel, acc rows
-                C[6 * r + d, q:q + ne] = Cd[3 * i + r]
-                D[6 * r + d, cols] = Dd[3 * i + r]
-        q += ne
-    return DiscreteSS(np.ascontiguousarray(A), np.ascontiguousarray(B), np.ascontiguousarray(C),
-                      np.ascontiguousarray(D), float(dt))
+        parts.append(discretize(control.ss(A, B, C, D), dt))
+    return block_diag_ss(parts)
