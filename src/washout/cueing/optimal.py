@@ -38,7 +38,8 @@ Discrete implementation (:class:`OptimalWashout`, full or reduced): a first-orde
 acceleration is a proper output (the rate output has a direct feedthrough). Position,
 velocity, tilt angle come from the filter's own platform states (the exact integrals of its
 outputs), acceleration and rate from its outputs, angular acceleration from the exact state-space
-derivative of the rate. The whole is discretised by zero-order hold and run by
+derivative of the rate. The whole is discretised as the rest of the chain is
+(:func:`washout.lti.discretize`, first-order hold), one block per channel, and run by
 :class:`washout.lti.LinearStage`, so ``step``, ``run`` and explicit state agree to rounding.
 The filter's outputs are used directly as Euler-angle rates (small cabin angles), like the
 classical washout; what the pilot feels is then evaluated exactly elsewhere.

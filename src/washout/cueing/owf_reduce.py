@@ -394,107 +394,177 @@ def _ss_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
     return out
 
 
-def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
-                 band: tuple[float, float] = BAND, npts: int = 400) -> tuple[ReducedEntry, dict]:
-    """Reduce one filter entry W(s) = s^k R(s) to the paper's form s^k N(s) / D(s).
+def _fit_tools(H: np.ndarray, s: np.ndarray, dc: float, nn: int, nd: int):
+    """Residual and Jacobian of the relative error of N/D against H, with N(0) = dc D(0).
 
-    Parameters
-    ----------
-    rest : control.StateSpace
-        R(s) = W(s) / s^k, SISO, stable, strictly proper (relative degree at least k).
-    origin_zeros : int
-        k, kept exactly.
-    order : int
-        Degree of D(s) (the paper's 5).
-    band : (float, float)
-        Frequency band of the fit and of the error, rad/s.
-    npts : int
-        Number of log-spaced frequencies in the band.
+    Parameters x = [n_nn .. n_1, d_(nd-1) .. d_0] (D monic of degree nd)."""
 
-    Returns
-    -------
-    entry : ReducedEntry
-        The reduced entry, with ``error`` set.
-    info : dict
-        ``balred_error`` (worst relative error of the plain balanced reduction, before the
-        numerator is constrained), ``projected_error`` (after the least-squares numerator),
-        ``error`` (final).
-
-    Raises
-    ------
-    DesignError
-        If R is unstable or the reduction has a pole in the closed right half-plane.
-    """
-    k = int(origin_zeros)
-    nn = order - k                    # degree of N(s)
-    if nn < 0:
-        raise DesignError(f"cannot keep {k} zeros at s = 0 in a degree-{order} reduced entry")
-    w = frequency_grid(band, npts)
-    s = 1j * w
-    H = _ss_response(rest, w)
-    if np.any(np.abs(H) == 0):
-        raise DesignError("reduction: the filter entry vanishes inside the band; relative error undefined")
-    A = np.asarray(rest.A, float)
-    if np.any(np.linalg.eigvals(A).real >= 0):
-        raise DesignError("reduction: the filter entry is not stable, balanced reduction needs a stable system")
-    dc = float((np.asarray(rest.C) @ np.linalg.solve(-A, np.asarray(rest.B)))[0, 0] + float(rest.D[0, 0]))
-    n_full = A.shape[0]
-    # --- balanced singular perturbation (DC kept)
-    if n_full > order:
-        red = control.balred(rest, order, method="matchdc")
-    else:
-        red = rest
-    tfr = control.tf(red)
-    num0 = np.atleast_1d(np.asarray(tfr.num[0][0], float))
-    den0 = np.atleast_1d(np.asarray(tfr.den[0][0], float))
-    lead = den0[0]
-    num0, den0 = num0 / lead, den0 / lead
-    if den0.size - 1 < order:  # minimal realisation below the requested order: pad with fast poles
-        extra = order - (den0.size - 1)
-        pad = np.poly(-1e3 * np.ones(extra))
-        num0 = np.polymul(num0, pad) / 1.0
-        den0 = np.polymul(den0, pad)
-    balred_err = float(np.max(np.abs(np.polyval(num0, s) / np.polyval(den0, s) / H - 1.0)))
-    # --- numerator of the allowed degree by weighted linear least squares, DC held exactly:
-    # N(s) = sum_p n_p s^p, p = nn..1 free, n_0 = dc * d_0
-    Dv = np.polyval(den0, s)
-    target = 1.0 - dc * den0[-1] / (Dv * H)            # residual after the fixed n_0 term
-    cols = [s**p / (Dv * H) for p in range(nn, 0, -1)]
-    if cols:
-        M = np.stack(cols, axis=1)
-        Mr = np.vstack([M.real, M.imag])
-        br = np.concatenate([target.real, target.imag])
-        scale = np.maximum(np.linalg.norm(Mr, axis=0), 1e-300)
-        c = np.linalg.lstsq(Mr / scale, br, rcond=None)[0] / scale
-        num1 = np.concatenate([c, [dc * den0[-1]]])
-    else:
-        num1 = np.array([dc * den0[-1]])
-    proj_err = float(np.max(np.abs(np.polyval(num1, s) / Dv / H - 1.0)))
-
-    # --- refine all free coefficients together (DC held)
     def unpack(x):
         den = np.concatenate([[1.0], x[nn:]])
         num = np.concatenate([x[:nn], [dc * den[-1]]])
         return num, den
 
+    spow_n = np.stack([s**p for p in range(nn, 0, -1)], axis=1) if nn else np.zeros((s.size, 0))
+    spow_d = np.stack([s**q for q in range(nd - 1, -1, -1)], axis=1)
+
     def resid(x):
         num, den = unpack(x)
-        r = np.polyval(num, s) / np.polyval(den, s) / H - 1.0
+        r = np.polyval(num, s) / (np.polyval(den, s) * H) - 1.0
         return np.concatenate([r.real, r.imag])
 
-    x0 = np.concatenate([num1[:-1], den0[1:]])
-    best_num, best_den, best_err = num1, den0, proj_err
-    if not np.all(np.roots(den0).real < 0):
-        raise DesignError("reduction: the balanced reduction has a pole in the right half-plane")
-    try:
-        sol = optimize.least_squares(resid, x0, method="lm", x_scale="jac", xtol=1e-12, ftol=1e-12,
-                                     max_nfev=200 * (x0.size + 1))
-        num2, den2 = unpack(sol.x)
-        err2 = float(np.max(np.abs(np.polyval(num2, s) / np.polyval(den2, s) / H - 1.0)))
-        if np.all(np.roots(den2).real < 0) and err2 < best_err:
-            best_num, best_den, best_err = num2, den2, err2
-    except (ValueError, np.linalg.LinAlgError):  # keep the projected numerator
-        pass
+    def jac(x):
+        num, den = unpack(x)
+        Dv = np.polyval(den, s)
+        Nv = np.polyval(num, s)
+        DH = Dv * H
+        Jn = spow_n / DH[:, None]
+        Jd = -(Nv / (Dv * DH))[:, None] * spow_d
+        Jd[:, -1] += dc / DH
+        J = np.hstack([Jn, Jd])
+        return np.vstack([J.real, J.imag])
+
+    def err(num, den):
+        return float(np.max(np.abs(np.polyval(num, s) / (np.polyval(den, s) * H) - 1.0)))
+
+    return unpack, resid, jac, err
+
+
+def _sanathanan_koerner(H, s, dc, nn, den0, iters=30):
+    """Sanathanan-Koerner iterations (linearised relative least squares), best stable iterate."""
+    nd = den0.size - 1
+    den = den0.copy()
+    best = None
+    cols_n = [s**p for p in range(nn, 0, -1)]
+    for _ in range(iters):
+        wt = 1.0 / np.abs(np.polyval(den, s) * H)
+        cols = list(cols_n)
+        for q in range(nd - 1, -1, -1):
+            c = -H * s**q
+            if q == 0:
+                c = c + dc
+            cols.append(c)
+        M = np.stack(cols, axis=1) * wt[:, None]
+        rhs = H * s**nd * wt
+        Mr = np.vstack([M.real, M.imag])
+        br = np.concatenate([rhs.real, rhs.imag])
+        sc = np.maximum(np.linalg.norm(Mr, axis=0), 1e-300)
+        x = np.linalg.lstsq(Mr / sc, br, rcond=None)[0] / sc
+        den = np.concatenate([[1.0], x[nn:]])
+        num = np.concatenate([x[:nn], [dc * den[-1]]])
+        if not np.all(np.isfinite(den)):
+            break
+        if np.all(np.roots(den).real < 0):
+            e = float(np.max(np.abs(np.polyval(num, s) / (np.polyval(den, s) * H) - 1.0)))
+            if best is None or e < best[0]:
+                best = (e, num, den)
+    return best
+
+
+def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
+                 band: tuple[float, float] = BAND, npts: int = 200) -> tuple[ReducedEntry, dict]:
+    """Reduce one filter entry W(s) = s^k R(s) to the paper's form s^k N(s) / D(s).
+
+    Steps: (1) balanced singular perturbation of R to ``order`` states (python-control
+    ``balred``, ``method='matchdc'``, so the DC gain is kept); (2) its numerator projected onto
+    degree ``order - k`` by relative least squares (the structure: W proper with exactly k
+    zeros at the origin); (3) Sanathanan-Koerner iterations from the balanced poles; (4) a
+    Levenberg-Marquardt polish of all free coefficients on the relative error. Throughout the
+    DC gain of R (the sustained tilt per unit input for the tilt entries) is held exactly, and
+    only stable results are accepted; the best is returned.
+
+    Parameters
+    ----------
+    rest : control.StateSpace
+        R(s) = W(s) / s^k, SISO, stable, relative degree at least k.
+    origin_zeros : int
+        k, kept exactly.
+    order : int
+        Degree of D(s) (the paper's 5).
+    band : (float, float)
+        Frequency band of the fit, rad/s.
+    npts : int
+        Number of log-spaced fitting frequencies in the band.
+
+    Returns
+    -------
+    entry : ReducedEntry
+        The reduced entry; ``error`` is the worst relative error |W_red / W - 1| on a 1000-point
+        grid over the band.
+    info : dict
+        ``balred_error`` (plain balanced reduction, before the structure is imposed),
+        ``projected_error`` (after step 2) and ``error`` (final), on the same 1000-point grid.
+
+    Raises
+    ------
+    DesignError
+        If R is unstable, vanishes in the band, or no stable reduced entry was found.
+    """
+    k = int(origin_zeros)
+    nn = order - k                    # degree of N(s)
+    if nn < 0:
+        raise DesignError(f"cannot keep {k} zeros at s = 0 in a degree-{order} reduced entry")
+    A = np.asarray(rest.A, float)
+    if A.shape[0] == 0 or np.any(np.linalg.eigvals(A).real >= 0):
+        raise DesignError("reduction: the filter entry is not stable (balanced reduction needs a stable system)")
+    w = frequency_grid(band, npts)
+    s = 1j * w
+    H = _ss_response(rest, w)
+    we = frequency_grid(band, 1000)
+    se = 1j * we
+    He = _ss_response(rest, we)
+    if np.any(np.abs(H) == 0) or np.any(np.abs(He) == 0):
+        raise DesignError("reduction: the filter entry vanishes inside the band; relative error undefined")
+    dc = float((np.asarray(rest.C) @ np.linalg.solve(-A, np.asarray(rest.B)))[0, 0] + float(rest.D[0, 0]))
+
+    def err_eval(num, den):
+        return float(np.max(np.abs(np.polyval(num, se) / (np.polyval(den, se) * He) - 1.0)))
+
+    # (1) balanced singular perturbation
+    redsys = control.balred(rest, order, method="matchdc") if A.shape[0] > order else rest
+    tfr = control.tf(redsys)
+    num0 = np.atleast_1d(np.asarray(tfr.num[0][0], float))
+    den0 = np.atleast_1d(np.asarray(tfr.den[0][0], float))
+    num0, den0 = num0 / den0[0], den0 / den0[0]
+    if den0.size - 1 < order:  # the rest is of lower order: pad both with the same fast poles
+        pad = np.poly(-1e3 * np.ones(order - (den0.size - 1)))
+        num0, den0 = np.polymul(num0, pad), np.polymul(den0, pad)
+    balred_err = err_eval(num0, den0)
+    unpack, resid, jac, _ = _fit_tools(H, s, dc, nn, order)
+    # (2) numerator of the allowed degree, balanced poles kept
+    Dv = np.polyval(den0, s)
+    target = 1.0 - dc * den0[-1] / (Dv * H)
+    if nn:
+        M = np.stack([s**p / (Dv * H) for p in range(nn, 0, -1)], axis=1)
+        Mr = np.vstack([M.real, M.imag])
+        sc = np.maximum(np.linalg.norm(Mr, axis=0), 1e-300)
+        c = np.linalg.lstsq(Mr / sc, np.concatenate([target.real, target.imag]), rcond=None)[0] / sc
+        num1 = np.concatenate([c, [dc * den0[-1]]])
+    else:
+        num1 = np.array([dc * den0[-1]])
+    proj_err = err_eval(num1, den0)
+    candidates = []
+    if np.all(np.roots(den0).real < 0):
+        candidates.append((proj_err, num1, den0))
+    # (3) Sanathanan-Koerner from the balanced poles
+    skb = _sanathanan_koerner(H, s, dc, nn, den0)
+    if skb is not None:
+        candidates.append((err_eval(skb[1], skb[2]), skb[1], skb[2]))
+    # (4) Levenberg-Marquardt polish from each candidate
+    polished = []
+    for _, num, den in candidates:
+        x0 = np.concatenate([num[:-1], den[1:]])
+        try:
+            sol = optimize.least_squares(resid, x0, jac=jac, method="lm", x_scale="jac",
+                                         xtol=1e-12, ftol=1e-12, max_nfev=100 * (x0.size + 1))
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        n2, d2 = unpack(sol.x)
+        if np.all(np.isfinite(d2)) and np.all(np.roots(d2).real < 0):
+            polished.append((err_eval(n2, d2), n2, d2))
+    candidates += polished
+    if not candidates:
+        raise DesignError("reduction: no stable reduced entry found")
+    best_err, best_num, best_den = min(candidates, key=lambda c: c[0])
     entry = ReducedEntry(k, tuple(best_num), tuple(best_den), best_err)
     return entry, {"balred_error": balred_err, "projected_error": proj_err, "error": best_err}
 

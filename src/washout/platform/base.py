@@ -84,7 +84,8 @@ class _ScalarOps:
 
     @staticmethod
     def floor(x):
-        return float(math.floor(x)) if -1e300 < x < 1e300 else x
+        # an int for finite x (exact, and as good as a float in the arithmetic that follows)
+        return math.floor(x) if -INF < x < INF else x
 
     @staticmethod
     def isfinite(x):

@@ -56,6 +56,7 @@ import numpy as np
 from .base import ARRAY_OPS, SCALAR_OPS, ActuatorLimits, SafetyReport
 
 _KINDS = ("position", "speed", "acceleration", "keep_out", "hold")
+_NO_TARGET = (math.nan,) * 6
 
 
 # --------------------------------------------------------------------------- kernels (both backends)
@@ -111,12 +112,15 @@ class FilterState:
     ----------
     q, v : tuple of 6 float
         Last command and its backward-difference speed.
+    target : tuple of 6 float
+        Last target (NaN after a sample without one), for the target's speed.
     stats : tuple
         Report accumulators (samples, limited, counts per kind, max violations, corrections).
     """
 
     q: tuple
     v: tuple
+    target: tuple
     stats: tuple
 
 
@@ -146,13 +150,16 @@ class SafetyFilter:
         self.hi = tuple(float(x) for x in limits.upper_safe)
         self.sv = tuple(float(x) * self.dt for x in limits.vel)
         self.u = tuple(float(x) * self.dt * self.dt for x in limits.acc)
+        self._vmax = tuple(float(x) for x in limits.vel)
+        self._amax = tuple(float(x) for x in limits.acc)
         self.q0 = np.array(q0, dtype=float).reshape(6)
         if np.any(self.q0 < np.array(self.lo)) or np.any(self.q0 > np.array(self.hi)):
             raise ConfigError(f"safety filter rest position {self.q0.tolist()} is outside the safe "
                               f"range {list(self.lo)} .. {list(self.hi)}")
         self.keepout = keepout
         if keepout is not None:
-            ok = keepout.margin(SCALAR_OPS, tuple(self.q0.tolist()), (0.0,) * 6)
+            q0t = tuple(self.q0.tolist())
+            ok = keepout.margin(SCALAR_OPS, q0t, q0t, self.u)
             if not ok >= 0.0:
                 raise ConfigError(f"safety filter rest position {self.q0.tolist()} violates the "
                                   f"keep-out zones (clearance {ok:.3g} m)")
@@ -163,6 +170,7 @@ class SafetyFilter:
         """Back to rest at ``q0``, report cleared."""
         self._q = tuple(float(x) for x in self.q0)
         self._v = (0.0,) * 6
+        self._tprev = _NO_TARGET
         self._samples = 0
         self._limited = 0
         self._counts = dict.fromkeys(_KINDS, 0)
@@ -174,13 +182,13 @@ class SafetyFilter:
         stats = (self._samples, self._limited, tuple(self._counts[k] for k in _KINDS),
                  tuple(tuple(self._viol[k]) for k in ("position", "speed", "acceleration")),
                  tuple(self._corr))
-        return FilterState(self._q, self._v, stats)
+        return FilterState(self._q, self._v, self._tprev, stats)
 
     def with_state(self, state: FilterState) -> SafetyFilter:
         """A copy of this filter resumed from ``state``."""
         f = SafetyFilter.__new__(SafetyFilter)
         f.__dict__.update(self.__dict__)
-        f._q, f._v = tuple(state.q), tuple(state.v)
+        f._q, f._v, f._tprev = tuple(state.q), tuple(state.v), tuple(state.target)
         samples, limited, counts, viol, corr = state.stats
         f._samples, f._limited = samples, limited
         f._counts = dict(zip(_KINDS, counts))
@@ -202,8 +210,7 @@ class SafetyFilter:
         ko = self.keepout
         if ko is None:
             return True
-        stop = tuple(stop_distance(ops, abs(qn[i] - q[i]), self.u[i]) for i in range(6))
-        return ko.margin(ops, qn, stop) >= 0.0
+        return ko.check(ops, q, qn, self.u)
 
     def step(self, target, valid: bool = True) -> tuple:
         """Filter one target.
@@ -231,6 +238,7 @@ class SafetyFilter:
             qn = tuple(t)
             if self._keepout_ok(ops, qn, q):
                 self._commit(qn)
+                self._tprev = qn
                 return qn
         # ---------------------------------------------------------- limited sample
         self._limited += 1
@@ -243,9 +251,11 @@ class SafetyFilter:
         if not valid:
             self._counts["hold"] += 1
             self._commit(brake)
+            self._tprev = _NO_TARGET
             return brake
         kinds = set()
         cand = []
+        tp = self._tprev
         for i in range(6):
             qlo, qhi, acc_up, brake_up, acc_dn, brake_dn = win[i]
             ti = t[i]
@@ -255,13 +265,13 @@ class SafetyFilter:
             elif ti < qlo:
                 half = min(self.sv[i], acc_dn, brake_dn)
                 kinds.add("speed" if half == self.sv[i] else ("acceleration" if half == acc_dn else "position"))
-            cand.append(ops.clip(ti, qlo, qhi))
+            cand.append(ops.clip(q[i] + dt * self._track_speed(i, ti, tp[i], q[i]), qlo, qhi))
             # what the request broke, and by how much
             self._viol["position"][i] = max(self._viol["position"][i], ti - self.hi[i], self.lo[i] - ti)
             vr = (ti - q[i]) / dt
-            self._viol["speed"][i] = max(self._viol["speed"][i], abs(vr) - self.limits.vel[i])
+            self._viol["speed"][i] = max(self._viol["speed"][i], abs(vr) - self._vmax[i])
             self._viol["acceleration"][i] = max(self._viol["acceleration"][i],
-                                                abs((vr - v[i]) / dt) - self.limits.acc[i])
+                                                abs((vr - v[i]) / dt) - self._amax[i])
         cand = tuple(cand)
         if not self._keepout_ok(ops, cand, q):
             kinds.add("keep_out")
@@ -272,7 +282,21 @@ class SafetyFilter:
         for i in range(6):
             self._corr[i] = max(self._corr[i], abs(t[i] - cand[i]))
         self._commit(cand)
+        self._tprev = tuple(t)
         return cand
+
+    def _track_speed(self, i: int, ti: float, tprev: float, qi: float) -> float:
+        """Speed towards a target the filter cannot reach this step: the target's own speed
+        plus a correction that closes the gap along a braking curve at half the acceleration
+        limit (no overshoot, no chatter), linear near zero gap."""
+        dt = self.dt
+        vt = (ti - tprev) / dt if -math.inf < tprev < math.inf else 0.0
+        vmax = self._vmax[i]
+        vt = -vmax if vt < -vmax else (vmax if vt > vmax else vt)
+        e = ti - qi
+        ae = abs(e)
+        w = min(math.sqrt(self._amax[i] * ae), 0.5 * ae / dt)
+        return vt + (w if e > 0 else -w)
 
     def _commit(self, qn: tuple) -> None:
         q, dt = self._q, self.dt
@@ -303,9 +327,8 @@ class SafetyFilter:
             m = int(bad[0]) if bad.size else B
             if m and self.keepout is not None:
                 qn = tuple(T[:m, i] for i in range(6))
-                stop = tuple(stop_distance(ARRAY_OPS, np.abs(T[:m, i] - prevq[:m, i]), self.u[i])
-                             for i in range(6))
-                kok = self.keepout.margin(ARRAY_OPS, qn, stop) >= 0.0
+                qp = tuple(prevq[:m, i] for i in range(6))
+                kok = self.keepout.check(ARRAY_OPS, qp, qn, self.u)
                 bad = np.flatnonzero(~kok)
                 if bad.size:
                     m = int(bad[0])
@@ -349,6 +372,7 @@ class SafetyFilter:
                 prev = T[k + m - 2] if m >= 2 else np.asarray(self._q)
                 self._v = tuple(((last - prev) / dt).tolist())
                 self._q = tuple(last.tolist())
+                self._tprev = self._q
                 self._samples += m
                 k += m
                 seq_run = 1

@@ -39,6 +39,9 @@ from .safety import SafetyFilter
 
 INV_2PI = 1.0 / TWO_PI
 
+#: pieces of the braking stop checked separately by :meth:`RobotKeepOut.margin_refined`
+REFINE_SEGMENTS = 4
+
 #: poses farther than this from neutral (m, or rad for angles) count as unreachable outright
 POSE_ABS_MAX = 1e6
 
@@ -532,9 +535,11 @@ class RobotKeepOut:
     ``upper_arm_radius``; the forearm from the axis-4 origin over ``forearm_fraction`` of the
     way to the wrist centre, radius ``forearm_radius``; both plus ``arm_margin``).
 
-    ``margin(ops, q, stop)`` returns the smallest clearance (m) less, per zone, ``sum_i
-    L[zone, i] * stop_i``: an upper bound on how much the clearance can shrink while joint i
-    moves by ``stop_i``. ``L[zone, i]`` bounds the distance of a checked point from axis i over
+    :meth:`check` decides whether a step and the braking stop after it stay clear: the
+    clearance at a configuration less, per zone, ``sum_i L[zone, i] * travel_i``, an upper
+    bound on how much the clearance can shrink while joint i moves by ``travel_i``; first over
+    the whole step and stop from one point, and where that is too conservative, piecewise
+    between points sampled along the stop. ``L[zone, i]`` bounds the distance of a checked point from axis i over
     all configurations (a chain of link lengths); axis 1 is vertical and coaxial with the
     cylinder and moves arm and cabin together, so it never changes any clearance (L = 0); axis 2
     moves arm and cabin rigidly too, so it never changes the arm clearance.
@@ -598,15 +603,84 @@ class RobotKeepOut:
             arm = ac if arm is None else ops.minimum(arm, ac)
         return floor, base, arm
 
-    def margin(self, ops, q, stop):
-        """Smallest clearance less the stopping-distance bound, m (>= 0: safe)."""
-        floor, base, arm = self.clearances(ops, q)
-        sf = sb = sa = 0.0
-        for i in range(6):
-            sf = sf + self.L_floor[i] * stop[i]
-            sb = sb + self.L_base[i] * stop[i]
-            sa = sa + self.L_arm[i] * stop[i]
-        return ops.minimum(ops.minimum(floor - sf, base - sb), arm - sa)
+    def _lower_bound(self, ca, cb, delta):
+        """Clearance lower bound along a path between two configurations with clearances
+        ``ca``, ``cb`` (per zone) on which joint i moves monotonically by ``delta[i]``:
+        ``(ca + cb - sum_i L_i delta_i) / 2`` per zone, the smallest over zones."""
+        out = None
+        for c_a, c_b, L in zip(ca, cb, (self.L_floor, self.L_base, self.L_arm)):
+            lip = 0.0
+            for i in range(1, 6):
+                lip = lip + L[i] * delta[i]
+            v = (c_a + c_b - lip) * 0.5
+            out = v if out is None else self._ops_min(v, out)
+        return out
+
+    def margin(self, ops, q, qn, u):
+        """Quick clearance bound of a step from ``q`` to ``qn`` and the braking stop after it.
+
+        ``clearance(qn) - sum_i L_i S_i`` per zone, with ``S_i`` joint i's travel over the step
+        and the stop (the step's displacement falling by ``u_i`` per sample), m; >= 0 means
+        the whole path is clear. One forward kinematics.
+        """
+        from .safety import stop_distance
+
+        c = self.clearances(ops, qn)
+        stop = [stop_distance(ops, abs(qn[i] - q[i]), u[i]) for i in range(6)]
+        out = None
+        for c_z, L in zip(c, (self.L_floor, self.L_base, self.L_arm)):
+            lip = 0.0
+            for i in range(1, 6):
+                lip = lip + L[i] * stop[i]
+            v = c_z - lip
+            out = v if out is None else ops.minimum(v, out)
+        return out
+
+    def margin_refined(self, ops, q, qn, u):
+        """A tighter bound on the same path: clearances at ``q``, ``qn`` and
+        ``REFINE_SEGMENTS`` points of the braking stop, with the Lipschitz remainder only over
+        the pieces between them. ``REFINE_SEGMENTS + 2`` forward kinematics."""
+        self._ops_min = ops.minimum
+        s = [qn[i] - q[i] for i in range(6)]
+        a = [abs(x) for x in s]
+        sg = [ops.where(x >= 0.0, 1.0, -1.0) for x in s]
+        n = [ops.maximum(-ops.floor(-a[i] / u[i]) - 1.0, 0.0) for i in range(6)]
+        N = n[0]
+        for i in range(1, 6):
+            N = ops.maximum(N, n[i])
+        pts = [tuple(q), tuple(qn)]
+        for k in range(1, REFINE_SEGMENTS + 1):
+            m = -ops.floor(-N * k / REFINE_SEGMENTS)
+            pk = []
+            for i in range(6):
+                mi = ops.minimum(m, n[i])
+                pk.append(qn[i] + sg[i] * (mi * a[i] - u[i] * mi * (mi + 1.0) * 0.5))
+            pts.append(tuple(pk))
+        cl = [self.clearances(ops, p) for p in pts]
+        out = None
+        for k in range(len(pts) - 1):
+            delta = [abs(pts[k + 1][i] - pts[k][i]) for i in range(6)]
+            v = self._lower_bound(cl[k], cl[k + 1], delta)
+            out = v if out is None else ops.minimum(v, out)
+        return out
+
+    def check(self, ops, q, qn, u):
+        """Is the step ``q -> qn`` followed by a braking stop clear of every zone?
+
+        The quick bound (:meth:`margin`) first; where it fails, the refined one
+        (:meth:`margin_refined`). Either backend; the same decision on both.
+        """
+        ok = self.margin(ops, q, qn, u) >= 0.0
+        if ops is SCALAR_OPS:
+            return ok or bool(self.margin_refined(ops, q, qn, u) >= 0.0)
+        ok = np.asarray(ok)
+        bad = np.flatnonzero(~ok)
+        if bad.size:
+            qs = tuple(np.asarray(x)[bad] for x in q)
+            qns = tuple(np.asarray(x)[bad] for x in qn)
+            ok = ok.copy()
+            ok[bad] = self.margin_refined(ops, qs, qns, u) >= 0.0
+        return ok
 
     def clearance_table(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Clearances of joint vectors q (n, 6) as arrays (n,), m."""

@@ -130,3 +130,39 @@ def envelope_table(env: PlatformLimits) -> dict:
                         "acc_max_degps2": float(env.acc_max[j] / DEG)})
         out[name] = row
     return {"dof": out, "source": env.source}
+
+
+def binding_constraint(platform, j: int, sign: float, step: float = 1e-3) -> tuple[float, str]:
+    """Reachable displacement of DoF ``j`` in direction ``sign`` and what stops it just beyond
+    (``"joint limit q5 lower"``, ``"keep-out floor"``, ``"no IK solution"``, ...), for reports."""
+    from .base import IK_OUT_OF_RANGE
+
+    bound, s, q = dof_range(platform, j, sign)
+    if bound >= SEARCH_CAP[j] - 1e-12:
+        return bound, "search limit"
+    pose = np.zeros((1, 6))
+    pose[0, j] = sign * (bound + step)
+    qn, st = platform.inverse(pose, prev=q[-1] if bound > 0 else None)
+    if st[0] > IK_OUT_OF_RANGE:
+        return bound, "no IK solution (reach)"
+    names = platform.limits.names
+    lo, hi = platform.limits.lower_safe, platform.limits.upper_safe
+    over = [names[i].split("_")[0] + (" upper" if qn[0, i] > hi[i] else " lower")
+            for i in range(6) if qn[0, i] > hi[i] or qn[0, i] < lo[i]]
+    if over:
+        return bound, "joint limit " + ", ".join(over)
+    clear = getattr(platform, "keepout", None)
+    if clear is not None:
+        c = clear.clearance_table(qn)
+        hit = [k for k, v in c.items() if v[0] < 0]
+        if hit:
+            return bound, "keep-out " + ", ".join(hit)
+    sols = getattr(platform, "solutions", None)
+    if sols is not None:
+        # two IK branches about to merge: a singularity (arm stretched, wrist aligned)
+        S, _ = sols(pose, reference=q[-1])
+        d = np.max(np.abs(S[0] - qn[0]), axis=1)
+        d = d[np.isfinite(d) & (d > 1e-9)]
+        if d.size and float(np.min(d)) < 0.3:
+            return bound, "singularity (IK branches merge: arm stretched)"
+    return bound, "branch discontinuity"

@@ -52,6 +52,8 @@ TURBULENCE_INTENSITIES = {"light": (15.0 * KT, 3), "moderate": (30.0 * KT, 4),
                           "severe": (45.0 * KT, 6)}
 
 _SUFFIX_OK = re.compile(r"^[a-z0-9]+$")
+#: largest scenario seed (JSBSim gets seed + 1, kept below 2^31 - 1)
+MAX_SEED = 2**31 - 3
 
 
 def _suffixes(dim: str) -> tuple[str, ...]:
@@ -95,19 +97,18 @@ class _Table:
             if default is None:
                 raise ScenarioError(f"{self.src}: {self.where}: missing key '{key}'")
             return float(default)
-        v = self.raw(key)
-        return self._check_number(key, v, lo, hi)
+        x = self._finite(key)
+        if lo is not None and x < lo:
+            raise self.error(key, f"{x:g} is below the allowed minimum {lo:g}")
+        if hi is not None and x > hi:
+            raise self.error(key, f"{x:g} is above the allowed maximum {hi:g}")
+        return x
 
-    def _check_number(self, key, v, lo, hi, shown=None) -> float:
+    def _finite(self, key: str) -> float:
+        v = self.raw(key)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise self.error(key, f"must be a finite number, got {v!r}")
-        x = float(v)
-        s = shown if shown is not None else v
-        if lo is not None and x < lo:
-            raise self.error(key, f"{s} is below the allowed minimum {lo:g}")
-        if hi is not None and x > hi:
-            raise self.error(key, f"{s} is above the allowed maximum {hi:g}")
-        return x
+        return float(v)
 
     def integer(self, key: str, default: int | None = None, lo: int | None = None,
                 hi: int | None = None) -> int:
@@ -148,11 +149,8 @@ class _Table:
                 raise ScenarioError(f"{self.src}: {self.where}: missing '{stem}' (one of {units})")
             return default
         unit = key[len(stem) + 1:]
-        v = self.raw(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.error(key, f"must be a finite number, got {v!r}")
-        x = float(v) * to_si(unit)
-        f = to_si(unit)
+        v, f = self._finite(key), to_si(unit)
+        x = v * f
         if lo is not None and x < lo - 1e-12:
             raise self.error(key, f"{v:g} {unit} is below the allowed minimum {lo / f:g} {unit}")
         if hi is not None and x > hi + 1e-12:
@@ -293,7 +291,7 @@ class AutopilotGains:
                 raise ScenarioError(f"autopilot gain '{f.name}' must be a non-negative number, got {v!r}")
 
 
-#: TOML key of each gain: (field, dimension or None for a plain gain)
+#: gains given with a unit in the TOML key (``vs_max_fpm``), by dimension; the rest are plain
 _GAIN_KEYS = {
     "bank_rate_max": "angular rate", "heading_bank_max": "angle", "pitch_rate_max": "angular rate",
     "vs_max": "speed", "flare_sink": "speed", "flare_lead": "time",
@@ -319,7 +317,7 @@ class Envelope:
     max_bank_rad: float = 60.0 * DEG
     min_pitch_rad: float = -15.0 * DEG
     max_pitch_rad: float = 25.0 * DEG
-    max_alpha_rad: float = 18.0 * DEG
+    max_alpha_rad: float = 14.0 * DEG
     max_sink_mps: float = 10.0 * FT
 
     def __post_init__(self) -> None:
@@ -337,7 +335,7 @@ SPEED = ("airspeed", "throttle")
 TRIGGERS = ("at", "after", "agl_below", "agl_above", "airspeed_above", "airspeed_below", "on")
 ON_EVENTS = ("touchdown", "liftoff")
 
-#: quantity stems an event may set, with their dimension (None: a plain number)
+#: quantity stems an event may set (``bank_deg``, ``airspeed_kt``), with their dimension
 _EVENT_QUANTITIES = {
     "bank": "angle", "heading": "angle",
     "altitude": "length", "vertical_speed": "speed", "gamma": "angle", "pitch": "angle",
@@ -348,8 +346,7 @@ _TRIGGER_QUANTITIES = {"at": "time", "after": "time", "agl_below": "length",
                        "airspeed_below": "speed"}
 _EVENT_PLAIN = {"throttle": (0.0, 1.0), "elevator": (-1.0, 1.0), "aileron": (-1.0, 1.0),
                 "rudder": (-1.0, 1.0), "flaps": (0.0, 1.0), "brakes": (0.0, 1.0)}
-_EVENT_WORDS = {"lateral": ("off",), "longitudinal": ("off",), "gear": ("up", "down"),
-                "on": ON_EVENTS, "name": None}
+_EVENT_WORDS = {"lateral": ("off",), "longitudinal": ("off",), "gear": ("up", "down")}
 
 
 @dataclass(frozen=True)
@@ -386,8 +383,7 @@ class Event:
         for group in (LATERAL + ("lateral",), LONGITUDINAL + ("longitudinal",), SPEED):
             hit = [k for k in group if k in s]
             if len(hit) > 1:
-                raise ScenarioError(f"event {self.name or self.trigger}: {', '.join(hit)} "
-                                    "conflict (give one target per axis)")
+                raise ScenarioError(f"{', '.join(hit)} conflict (give one target per axis)")
         object.__setattr__(self, "settings", MappingProxyType(s))
 
 
@@ -524,7 +520,7 @@ def load_spec(path: str | Path, text: str | None = None) -> ScenarioSpec:
     duration = sc.quantity("duration", "time", required=True, lo=1e-3, hi=24 * 3600.0)
     rate = sc.number("rate_hz", default=100.0, lo=1.0, hi=10000.0)
     sim_rate = sc.number("sim_rate_hz", default=120.0, lo=20.0, hi=2000.0)
-    seed = sc.integer("seed", default=0, lo=0, hi=2**31 - 1)
+    seed = sc.integer("seed", default=0, lo=0, hi=MAX_SEED)
     sc.finish("name, description, aircraft, duration_s, rate_hz, sim_rate_hz, seed")
 
     initial = _read_initial(_Table(src, "[initial]", doc["initial"]))
@@ -550,8 +546,13 @@ def _read_initial(t: _Table) -> Initial:
     on_ground = t.boolean("on_ground", False)
     terrain = t.quantity("terrain", "length", default=0.0, lo=-500.0, hi=9000.0)
     if on_ground:
-        alt = terrain
-        speed = t.quantity("airspeed", "speed", default=0.0, lo=0.0, hi=0.0)
+        for stem, dim in (("altitude", "length"), ("airspeed", "speed"), ("gamma", "angle"),
+                          ("bank", "angle")):
+            key = t.quantity_key(stem, dim)
+            if key is not None:
+                raise t.error(key, "not used with on_ground = true (the aircraft starts at rest "
+                                   "on the terrain; set terrain_* for the runway's elevation)")
+        alt, speed = terrain, 0.0
     else:
         alt = t.quantity("altitude", "length", required=True, lo=-500.0, hi=30000.0)
         speed = t.quantity("airspeed", "speed", required=True, lo=1.0, hi=400.0)
@@ -648,8 +649,6 @@ def _read_event(t: _Table, k: int) -> Event:
         if t.has(key):
             settings[key] = t.number(key, lo=lo, hi=hi)
     for key, choices in _EVENT_WORDS.items():
-        if key in ("on", "name"):
-            continue
         if t.has(key):
             settings[key] = t.string(key, choices=choices)
     if t.boolean("flare", False):
@@ -732,6 +731,15 @@ class _Session:
         self.previous_logger = jsbsim.get_logger()
         self.log = _make_logger(jsbsim)
         jsbsim.set_logger(self.log)
+        self.fdm = None
+        try:
+            self._start(seed)
+        except BaseException:
+            self.close()
+            raise
+
+    def _start(self, seed: int) -> None:
+        jsbsim, spec = self.jsbsim, self.spec
         old = os.environ.get("JSBSIM_DEBUG")
         os.environ["JSBSIM_DEBUG"] = "0"
         try:
@@ -753,7 +761,9 @@ class _Session:
         fdm.disable_input()
         fdm.disable_output()
         fdm.set_dt(1.0 / spec.sim_rate_hz)
-        fdm["simulation/randomseed"] = float(seed)
+        # JSBSim's turbulence is the same for randomseed 0 and 1 (its generator treats 0 as 1);
+        # shifting by one keeps every washout seed distinct
+        fdm["simulation/randomseed"] = float(seed + 1)
         self.pm = fdm.get_property_manager()
 
     def node(self, name: str):
@@ -812,7 +822,7 @@ class _Autopilot:
         self.gear = 1.0 if initial.gear_down else 0.0
         self.brakes = 0.0
 
-    def apply(self, s: Mapping[str, float | str], st: dict) -> None:
+    def apply(self, s: Mapping[str, float | str]) -> None:
         """Take an event's settings, with bumpless transfer into new modes."""
         for key in LATERAL:
             if key in s:
@@ -1020,7 +1030,8 @@ def _state(row: list[float]) -> dict:
             "hdot": row[_HDOT] * FT, "wow": row[_WOW]}
 
 
-def _check_envelope(spec: ScenarioSpec, st: dict, t: float, row: list[float]) -> None:
+def _check_envelope(spec: ScenarioSpec, st: dict, t: float, row: list[float],
+                    last: Event | None) -> None:
     env = spec.envelope
     bad = None
     if not all(math.isfinite(x) for x in row):
@@ -1034,8 +1045,10 @@ def _check_envelope(spec: ScenarioSpec, st: dict, t: float, row: list[float]) ->
         bad = (f"angle of attack {st['alpha'] / DEG:.1f} deg exceeds {env.max_alpha_rad / DEG:g} "
                f"deg (stalled at {st['vc'] / KT:.0f} kt)")
     if bad:
-        raise ScenarioError(f"{spec.source}: '{spec.name}' left controlled flight at t = {t:.2f} s: "
-                            f"{bad}; check the targets and the [autopilot] gains")
+        after = f" after '{last.name}'" if last is not None else ""
+        raise ScenarioError(f"{spec.source}: '{spec.name}' left controlled flight at t = {t:.2f} s"
+                            f"{after}: {bad}; the targets may be impossible for a "
+                            f"{spec.aircraft}, or the [autopilot] gains wrong for it")
 
 
 def fly(spec: ScenarioSpec, *, seed: int | None = None, rate_hz: float | None = None,
@@ -1066,8 +1079,8 @@ def fly(spec: ScenarioSpec, *, seed: int | None = None, rate_hz: float | None = 
         Unknown aircraft, trim failure (with JSBSim's reason), a flight leaving the envelope.
     """
     seed = spec.seed if seed is None else int(seed)
-    if not 0 <= seed <= 2**31 - 1:
-        raise ScenarioError(f"seed must be within 0..2^31-1, got {seed}")
+    if not 0 <= seed <= MAX_SEED:
+        raise ScenarioError(f"seed must be within 0..{MAX_SEED}, got {seed}")
     rate = spec.rate_hz if rate_hz is None else float(rate_hz)
     dur = spec.duration_s if duration is None else float(duration)
     if not (math.isfinite(rate) and rate > 0):
@@ -1111,7 +1124,7 @@ def _fly(ses: _Session, spec: ScenarioSpec, rate: float, dur: float) -> Flight:
     for k in range(1, n_steps + 1):
         t = (k - 1) * dt
         while nxt < len(events) and _fire(events[nxt], st, t, t_prev, wow_was):
-            ap.apply(events[nxt].settings, st)
+            ap.apply(events[nxt].settings)
             fired[nxt], t_prev = t, t
             nxt += 1
         wow_was = st["wow"] > 0.5
@@ -1134,7 +1147,7 @@ def _fly(ses: _Session, spec: ScenarioSpec, rate: float, dur: float) -> Flight:
             raise ScenarioError(f"{spec.source}: '{spec.name}' touched down at t = {k * dt:.2f} s "
                                 f"sinking at {-st['hdot']:.1f} m/s, beyond the envelope's "
                                 f"{spec.envelope.max_sink_mps:.1f} m/s (hard landing)")
-        _check_envelope(spec, st, k * dt, row)
+        _check_envelope(spec, st, k * dt, row, events[nxt - 1] if nxt else None)
     return Flight(_to_trace(spec, data, dt, rate, dur), tuple(fired))
 
 
