@@ -48,6 +48,11 @@ def main(argv: list[str] | None = None) -> int:
     except WashoutError as exc:
         print(f"washout: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("washout: interrupted", file=sys.stderr)
         return 130

@@ -10,7 +10,6 @@
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -208,6 +207,7 @@ def _ik(args) -> int:
             row["keepout_clearance_m"] = {kk: float(v[0]) for kk, v in c.items()}
         else:
             row["joints_rad"] = None
+            row["joints_deg"] = None
         rows.append(row)
     out["solutions"] = rows
     out["n_valid"] = int(np.count_nonzero(valid))

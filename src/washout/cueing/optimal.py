@@ -39,7 +39,8 @@ acceleration is a proper output (the rate output has a direct feedthrough). Posi
 velocity, tilt angle come from the filter's own platform states (the exact integrals of its
 outputs), acceleration and rate from its outputs, angular acceleration from the exact state-space
 derivative of the rate. The whole is discretised as the rest of the chain is
-(:func:`washout.lti.discretize`, first-order hold), one block per channel, and run by
+(:func:`washout.lti.discretize`, first-order hold), one block per channel (full) or per entry
+(reduced), and run by
 :class:`washout.lti.LinearStage`, so ``step``, ``run`` and explicit state agree to rounding.
 The filter's outputs are used directly as Euler-angle rates (small cabin angles), like the
 classical washout; what the pilot feels is then evaluated exactly elsewhere.
@@ -62,7 +63,7 @@ import numpy as np
 from scipy import linalg
 
 from ..errors import ConfigError, DesignError
-from ..lti import DiscreteSS, LinearStage
+from ..lti import LinearStage
 from ..motion import CabinState, CabinTrajectory
 from ..perception.vestibular import VestibularModel, get_model
 from ..units import G_MPS2
@@ -715,11 +716,12 @@ class OptimalWashout:
     ----------
     dt : float
         Sample interval, s.
-    system : DiscreteSS
-        The channels' block-diagonal stack (:func:`washout.cueing.owf_reduce.cabin_system`):
-        inputs in channel order (fx, q, fy, p, fz + g, r), outputs [pos, vel, acc] per channel
-        DoF; ``step`` and ``run`` map them from and to the cueing input (fx, fy, fz + g, p, q, r)
-        and the cabin's pose, vel, acc (x, y, z, roll, pitch, yaw).
+    system : washout.cueing.owf_reduce.CabinSystem
+        The discrete filter bank (one block per channel for the full filter, one per entry W_ij
+        for the reduced one) with its maps from the cueing input (fx, fy, fz + g, p, q, r) and to
+        the cabin's pose, vel, acc (x, y, z, roll, pitch, yaw).
+    check : bool
+        Refuse a discrete system with an eigenvalue on or outside the unit circle.
     form : {'full', 'reduced'}
     info : dict, optional
         What ``params()`` reports.
@@ -732,17 +734,24 @@ class OptimalWashout:
 
     name = "optimal"
 
-    def __init__(self, dt: float, system: DiscreteSS, form: str = "full", info: Mapping | None = None):
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+    def __init__(self, dt: float, system: red.CabinSystem, form: str = "full", info: Mapping | None = None,
+                 *, check: bool = True):
+        if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ConfigError(f"sample interval must be positive, got {dt!r}")
         self.dt = float(dt)
         self.form = form
         self._info = dict(info or {})
-        self._lin = LinearStage(system)
+        self._cabin = system
+        self._lin = LinearStage(system.system)
+        self._in = system.inputs
+        self._S = system.S
+        self._ST = np.ascontiguousarray(system.S.T)
         self._coeffs = None
-        rho = np.max(np.abs(np.linalg.eigvals(system.A))) if system.nstates else 0.0
-        if rho >= 1.0:
-            raise DesignError(f"discrete optimal washout filter is not stable (spectral radius {rho:.6g})")
+        A = system.system.A
+        if check and A.size:
+            rho = np.max(np.abs(np.linalg.eigvals(A)))
+            if rho >= 1.0:
+                raise DesignError(f"discrete optimal washout filter is not stable (spectral radius {rho:.6g})")
 
     # ------------------------------------------------------------- constructors
     @classmethod
@@ -757,8 +766,8 @@ class OptimalWashout:
         form = form or design.config.form
         tau = design.config.smoothing
         if form == "full":
-            sys = red.cabin_system({n: _full_channel_system(c, tau) for n, c in design.channels.items()}, dt)
-            return cls(dt, sys, "full", {"config": design.config.to_dict()})
+            blocks = [(*_full_channel_system(c, tau), c.inputs, c.outputs) for c in design.channels.values()]
+            return cls(dt, red.assemble(blocks, dt), "full", {"config": design.config.to_dict()})
         if form == "reduced":
             if not all(c.reduced for c in design.channels.values()):
                 design = design_owf(design.vestibular, design.config)
@@ -786,12 +795,7 @@ class OptimalWashout:
             if margin >= 0:
                 raise DesignError(f"reduced optimal washout coefficients are unstable (a pole has real part "
                                   f"{margin:.4g} >= 0)")
-        chans = {n: red.channel_system(n, coeffs.channels[n], coeffs.smoothing) for n in CHANNELS}
-        sys = red.cabin_system(chans, dt)
-        new = object.__new__(cls)
-        new.dt, new.form = float(dt), "reduced"
-        new._info = {"coefficients": coeffs.to_dict()}
-        new._lin = LinearStage(sys)
+        new = cls(dt, red.reduced_system(coeffs, dt), "reduced", {"coefficients": coeffs.to_dict()}, check=False)
         new._coeffs = coeffs
         return new
 
@@ -816,20 +820,25 @@ class OptimalWashout:
         return {"algorithm": self.name, "form": self.form, "dt": self.dt, **self._info}
 
     @property
-    def system(self) -> DiscreteSS:
-        """The discrete system that is run (channel order, see the class docstring)."""
-        return self._lin.sys
+    def system(self) -> red.CabinSystem:
+        """The discrete filter bank that is run and its maps (see the class docstring)."""
+        return self._cabin
+
+    @property
+    def coefficients(self) -> ReducedOWFCoefficients | None:
+        """The reduced coefficients this filter was built from (None for the full form)."""
+        return self._coeffs
 
     def step(self, u: np.ndarray) -> CabinState:
         """One sample of scaled cueing input u (6,) -> cabin state (pose, vel, acc)."""
-        y = self._lin.step(np.asarray(u, float).reshape(6)[red.INPUT_ORDER])[red.OUTPUT_ROWS]
+        y = self._S @ self._lin.step(np.asarray(u, float).reshape(6)[self._in])
         return CabinState(y[:6], y[6:12], y[12:])
 
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace: U (n, 6) scaled cueing input -> CabinTrajectory (the state is advanced)."""
         U = np.asarray(U, float).reshape(-1, 6)
-        Y, xend = self._lin.run(U[:, red.INPUT_ORDER])
-        Y = Y[:, red.OUTPUT_ROWS]
+        Y, xend = self._lin.run(U[:, self._in])
+        Y = Y @ self._ST
         self._lin.reset(xend)
         if t is None:
             t = self.dt * np.arange(U.shape[0])

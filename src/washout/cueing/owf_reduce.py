@@ -386,12 +386,12 @@ def _ss_response(sys: control.StateSpace, w: np.ndarray) -> np.ndarray:
     """Frequency response of a SISO state-space system at jw, shape (len(w),)."""
     A, B, C, D = (np.asarray(m, float) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
-    out = np.empty(w.size, complex)
-    # one Hessenberg-free solve per frequency is fast enough for n ~ 15
-    I = np.eye(n)
-    for k, wk in enumerate(w):
-        out[k] = (C @ np.linalg.solve(1j * wk * I - A, B))[0, 0] + D[0, 0]
-    return out
+    w = np.asarray(w, float)
+    if n == 0:
+        return np.full(w.size, D[0, 0], complex)
+    M = 1j * w[:, None, None] * np.eye(n) - A          # (k, n, n), one batched solve
+    X = np.linalg.solve(M, np.broadcast_to(B.astype(complex), (w.size, n, 1)))
+    return (C @ X)[:, 0, 0] + D[0, 0]
 
 
 def _fit_tools(H: np.ndarray, s: np.ndarray, dc: float, nn: int, nd: int):
@@ -644,92 +644,88 @@ def lagged_outputs(A: np.ndarray, B: np.ndarray, rows: list[tuple[np.ndarray, np
     return Ac, Bc, C, D
 
 
-def channel_system(name: str, W: tuple, tau: float):
-    """Continuous realisation of one reduced channel with its input lag.
-
-    Outputs, per channel output DoF in order: position (or angle), velocity (or rate),
-    acceleration (or angular acceleration). Returns (A, B, C, D).
-    """
-    ins, outs, kinds = CHANNELS[name]
-    m = len(ins)
-    blocks = []
-    for i in range(m):
-        for j in range(m):
-            e = W[i][j]
-            k = e.origin_zeros
-            if kinds[i] == "translational":   # pos = W/s^2, vel = W/s, acc = W
-                powers, diff_last = (k - 2, k - 1, k), False
-            else:                             # angle = W/s, rate = W, ang. acc = d/dt rate
-                powers, diff_last = (k - 1, k), True
-            Ae, Be, Ce, De = _canonical(np.asarray(e.num), np.asarray(e.den), powers)
-            blocks.append((i, j, Ae, Be, Ce, De, diff_last))
-    n = sum(b[2].shape[0] for b in blocks)
-    A = np.zeros((n, n))
-    B = np.zeros((n, m))
-    # one row set (3 signals) per output; differentiate the rotational acceleration
-    Cs = [np.zeros((3, n)) for _ in range(m)]
-    Ds = [np.zeros((3, m)) for _ in range(m)]
-    diff = [False] * m
-    p = 0
-    for i, j, Ae, Be, Ce, De, diff_last in blocks:
-        ne = Ae.shape[0]
-        A[p:p + ne, p:p + ne] = Ae
-        B[p:p + ne, j] = Be[:, 0]
-        if diff_last:
-            Cs[i][:2, p:p + ne] += Ce
-            Ds[i][:2, j] += De[:, 0]
-            Cs[i][2, p:p + ne] += Ce[1]      # placeholder: rate signal, differentiated below
-            Ds[i][2, j] += De[1, 0]
-            diff[i] = True
-        else:
-            Cs[i][:, p:p + ne] += Ce
-            Ds[i][:, j] += De[:, 0]
-        p += ne
-    rows = []
-    for i in range(m):
-        for r in range(3):
-            rows.append((Cs[i][r], Ds[i][r], diff[i] and r == 2))
-    return lagged_outputs(A, B, rows, tau)
-
-
-#: cueing-input columns in channel order, and the channel-order row of each of the 18 cabin outputs
-def _permutations() -> tuple[np.ndarray, np.ndarray]:
-    in_perm = []
-    out_rows = np.empty(18, int)
-    row = 0
-    for ins, outs, _ in CHANNELS.values():
-        in_perm += [INPUT_INDEX[x] for x in ins]
-        for dof in outs:
-            d = DOF_INDEX[dof]
-            for r in range(3):          # pose, vel, acc
-                out_rows[6 * r + d] = row + r
-            row += 3
-    return np.array(in_perm), out_rows
-
-
-INPUT_ORDER, OUTPUT_ROWS = _permutations()
-
-
-def cabin_system(channel_ss: Mapping[str, tuple], dt: float) -> DiscreteSS:
-    """Discrete cabin system from continuous channel systems, as a block-diagonal stack.
+def entry_system(entry: ReducedEntry, kind: str, tau: float):
+    """Continuous realisation of one reduced entry behind its own input lag 1/(tau s + 1).
 
     Parameters
     ----------
-    channel_ss : mapping
-        Channel name -> continuous (A, B, C, D) whose inputs are the channel's cueing inputs and
-        whose outputs are [pos, vel, acc] per channel output DoF (as :func:`channel_system`).
-    dt : float
-        Sample interval, s. Discretised by :func:`washout.lti.discretize` (the chain's method).
+    entry : ReducedEntry
+        W(s) = s^k N(s) / D(s).
+    kind : {'translational', 'rotational'}
+        What the entry's output is: a cabin acceleration (outputs position W/s^2, velocity W/s,
+        acceleration W) or a cabin angular rate (outputs angle W/s, rate W, angular
+        acceleration s W, the last formed as the exact derivative through the lag).
+    tau : float
+        Lag time constant, s.
 
     Returns
     -------
-    DiscreteSS
-        Inputs in channel order, ``u[:, INPUT_ORDER]`` (fx, q, fy, p, fz + g, r); outputs in
-        channel order, of which ``y[OUTPUT_ROWS]`` is [pose (6), vel (6), acc (6)] in the cabin's
-        DoF order (x, y, z, roll, pitch, yaw). Each channel is one block (run on its own).
+    A, B, C, D : ndarray
+        Shapes (n + 1, n + 1), (n + 1, 1), (3, n + 1), (3, 1); n = deg D(s).
     """
-    parts = []
-    for name in CHANNELS:
-        A, B, C, D = channel_ss[name]
+    k = entry.origin_zeros
+    if k < MIN_ORIGIN_ZEROS[kind]:
+        raise ConfigError(f"a {kind} entry needs at least {MIN_ORIGIN_ZEROS[kind]} zeros at s = 0, got {k}")
+    if kind == "translational":
+        Ae, Be, Ce, De = _canonical(np.asarray(entry.num), np.asarray(entry.den), (k - 2, k - 1, k))
+        rows = [(Ce[r], De[r], False) for r in range(3)]
+    else:
+        Ae, Be, Ce, De = _canonical(np.asarray(entry.num), np.asarray(entry.den), (k - 1, k))
+        rows = [(Ce[0], De[0], False), (Ce[1], De[1], False), (Ce[1], De[1], True)]
+    return lagged_outputs(Ae, Be, rows, tau)
+
+
+@dataclass(frozen=True, eq=False)
+class CabinSystem:
+    """A discrete filter bank and how it maps to the cueing input and the cabin state.
+
+    Attributes
+    ----------
+    system : DiscreteSS
+        Block-diagonal stack of independent blocks (each run on its own by
+        :class:`washout.lti.LinearStage`). Its outputs come in rows of three (position, velocity,
+        acceleration, or angle, rate, angular acceleration), one row set per block output.
+    inputs : ndarray of int, shape (ninputs,)
+        Column of the cueing input u (fx, fy, fz + g, p, q, r) feeding each system input.
+    S : ndarray, shape (18, noutputs)
+        Summation map from the system outputs to the cabin's [pose (6), vel (6), acc (6)]
+        (x, y, z, roll, pitch, yaw); entries driving the same DoF add.
+    """
+
+    system: DiscreteSS
+    inputs: np.ndarray
+    S: np.ndarray
+
+
+def assemble(blocks: list, dt: float) -> CabinSystem:
+    """Discretise and stack continuous blocks into a :class:`CabinSystem`.
+
+    Parameters
+    ----------
+    blocks : list of (A, B, C, D, input_names, output_dofs)
+        Continuous blocks; ``C`` has three rows per name in ``output_dofs``.
+    dt : float
+        Sample interval, s, discretised by :func:`washout.lti.discretize` (the chain's method).
+    """
+    parts, inputs, cols = [], [], []
+    for A, B, C, D, ins, outs in blocks:
         parts.append(discretize(control.ss(A, B, C, D), dt))
-    return block_diag_ss(parts)
+        inputs += [INPUT_INDEX[x] for x in ins]
+        for dof in outs:
+            cols.append(DOF_INDEX[dof])
+    sys = block_diag_ss(parts)
+    S = np.zeros((18, 3 * len(cols)))
+    for q, d in enumerate(cols):
+        for r in range(3):
+            S[6 * r + d, 3 * q + r] = 1.0
+    return CabinSystem(sys, np.array(inputs, int), S)
+
+
+def reduced_system(coeffs: ReducedOWFCoefficients, dt: float) -> CabinSystem:
+    """The reduced filter as one SISO block per entry (each with its own input lag)."""
+    blocks = []
+    for name, i, j, e in coeffs.entries():
+        ins, outs, kinds = CHANNELS[name]
+        A, B, C, D = entry_system(e, kinds[i], coeffs.smoothing)
+        blocks.append((A, B, C, D, (ins[j],), (outs[i],)))
+    return assemble(blocks, dt)

@@ -42,7 +42,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import ConfigError, PlatformError
+from ..errors import ConfigError
 from ..motion import DOF_NAMES, CabinTrajectory
 from .limits import PlatformLimits
 
@@ -72,7 +72,6 @@ class _ScalarOps:
     sin = staticmethod(math.sin)
     cos = staticmethod(math.cos)
     atan2 = staticmethod(math.atan2)
-    hypot = staticmethod(math.hypot)
 
     @staticmethod
     def sqrt(x):
@@ -105,11 +104,9 @@ class _ScalarOps:
 
     @staticmethod
     def clip(x, lo, hi):
-        return lo if x < lo else (hi if x > hi else x)
-
-    @staticmethod
-    def logical_not(c):
-        return not c
+        # min(max(x, lo), hi), as the array form (hi wins should lo > hi)
+        c = lo if x < lo else x
+        return hi if c > hi else c
 
     @staticmethod
     def argmin_first(values):
@@ -125,8 +122,9 @@ class _ScalarOps:
         return values[k]
 
     @staticmethod
-    def full_like(ref, value):
-        return value
+    def where_lazy(c, fn, b):
+        """``fn()`` where ``c`` else ``b``; ``fn`` is only called where needed."""
+        return fn() if c else b
 
 
 class _ArrayOps:
@@ -135,7 +133,6 @@ class _ArrayOps:
     sin = staticmethod(np.sin)
     cos = staticmethod(np.cos)
     atan2 = staticmethod(np.arctan2)
-    hypot = staticmethod(np.hypot)
     sqrt = staticmethod(np.sqrt)
     acos = staticmethod(np.arccos)
     floor = staticmethod(np.floor)
@@ -144,7 +141,6 @@ class _ArrayOps:
     minimum = staticmethod(np.minimum)
     maximum = staticmethod(np.maximum)
     clip = staticmethod(lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi))
-    logical_not = staticmethod(np.logical_not)
 
     @staticmethod
     def argmin_first(values):
@@ -156,8 +152,8 @@ class _ArrayOps:
         return np.take_along_axis(st, np.asarray(k)[None, ...], axis=0)[0]
 
     @staticmethod
-    def full_like(ref, value):
-        return np.full(np.shape(ref), value)
+    def where_lazy(c, fn, b):
+        return np.where(c, fn(), b) if np.any(c) else np.where(c, 0.0, b)
 
 
 SCALAR_OPS = _ScalarOps()
@@ -165,33 +161,6 @@ ARRAY_OPS = _ArrayOps()
 
 
 # --------------------------------------------------------------------------- small transforms
-def lab_pose_to_base(h0: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Head pose in the lab frame -> head position and rotation in the platform base frame.
-
-    Parameters
-    ----------
-    h0 : ndarray, shape (3,)
-        Neutral head position in the base frame, m.
-    pose : ndarray, shape (n, 6)
-        x, y, z (m) and roll, pitch, yaw (rad) in the lab frame.
-
-    Returns
-    -------
-    p : ndarray, shape (n, 3)
-        Head position in the base frame, m.
-    R : ndarray, shape (n, 3, 3)
-        Head-to-base rotation.
-    """
-    from ..rotations import euler_to_matrix
-
-    pose = np.asarray(pose, float)
-    p = h0 + pose[:, :3] * np.array([1.0, -1.0, -1.0])
-    R = euler_to_matrix(pose[:, 3:])
-    R[:, 1, :] *= -1.0
-    R[:, 2, :] *= -1.0
-    return p, R
-
-
 def euler_from_rows(ops, r10, r20, r21, r22, r00):
     """Z-Y-X Euler angles from entries of a body-to-lab rotation (either backend)."""
     phi = ops.atan2(r21, r22)
@@ -280,9 +249,6 @@ class ActuatorLimits:
         return {"names": list(self.names), "unit": self.unit, "lower": self.lower.tolist(),
                 "upper": self.upper.tolist(), "vel": self.vel.tolist(), "acc": self.acc.tolist(),
                 "margin": self.margin.tolist()}
-
-
-SAFETY_KINDS = ("position", "speed", "acceleration", "keep_out", "hold")
 
 
 @dataclass(frozen=True, eq=False)
@@ -588,10 +554,6 @@ class ChainPlatform:
         return PlatformRun(self.name, t, q, vel, acc, achieved, tgt, status.astype(np.int8),
                            filt.report(ik_counts=counts), self.limits)
 
-    # helpers for subclasses
-    def _envelope_from_ranges(self, lo, hi, vel, acc, source) -> PlatformLimits:
-        return PlatformLimits(lo, hi, vel, acc, source=source)
-
 
 def describe_envelope(env: PlatformLimits) -> list[str]:
     """Human-readable table of an envelope (degrees for angles, an I/O edge)."""
@@ -604,16 +566,6 @@ def describe_envelope(env: PlatformLimits) -> list[str]:
         lines.append(f"{name:<6} {env.pose_min[j] * k:>9.3f} {env.pose_max[j] * k:>9.3f} "
                      f"{env.vel_max[j] * k:>9.3f} {env.acc_max[j] * k:>9.3f}  {unit}")
     return lines
-
-
-def require_finite_vector(name: str, v, n: int = 6) -> np.ndarray:
-    """A finite float vector of length n, else a PlatformError naming it."""
-    a = np.asarray(v, dtype=float).reshape(-1)
-    if a.size != n:
-        raise PlatformError(f"{name} needs {n} values, got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise PlatformError(f"{name} must be finite, got {a.tolist()}")
-    return a
 
 
 # --------------------------------------------------------------------------- model-file helpers

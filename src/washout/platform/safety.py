@@ -24,14 +24,22 @@ decelerates at its acceleration limit and stops on (never past) the margin-reduc
 
 Keep-out zones
 --------------
-A keep-out model supplies ``margin(ops, q, stop)``: the smallest clearance of the checked points
-(the cabin's corners) to the zones at joint vector ``q``, minus a bound on how much that
-clearance can shrink while every joint travels its stopping distance ``stop`` (a Lipschitz bound,
-see :class:`washout.platform.serial.RobotKeepOut`). A step is accepted only if that margin is
->= 0; otherwise the filter tries half the step, then brakes (all actuators decelerate at their
-limits). Because an accepted state can always brake to a stop without the clearance falling
-below zero, and braking continues exactly the stopping profile the check assumed, the cabin
-never enters a zone.
+A keep-out model supplies ``check(ops, q, qn, u)``: is the step from ``q`` to ``qn``, followed by
+the braking stop the filter would make from there (every displacement falling by ``u`` per
+sample), clear of every zone? It bounds the clearance of the checked points (the cabin's
+corners) from below along that whole path with a Lipschitz bound (see
+:class:`washout.platform.serial.RobotKeepOut`). A step is accepted only if it is; otherwise the
+filter tries half the step, then brakes (all actuators decelerate at their limits). Because
+an accepted state can always brake to a stop clear of the zones, and braking continues exactly
+the stop the check assumed, the cabin never enters a zone, at a sample or between samples.
+
+Tracking a target it cannot follow
+----------------------------------
+When the target is out of reach this sample, each actuator moves towards it at the target's own
+speed plus a correction along a braking curve at half its acceleration limit (linear near zero
+error), clipped to the admissible window above. The filter hands back to exact pass-through only
+once it has caught up with the previous target to within ``u`` (so the handover itself needs no
+more than the acceleration limit): no overshoot, no chatter.
 
 Invalid input
 -------------
@@ -53,7 +61,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import ARRAY_OPS, SCALAR_OPS, ActuatorLimits, SafetyReport
+from .base import ARRAY_OPS, INF, SCALAR_OPS, ActuatorLimits, SafetyReport
 
 _KINDS = ("position", "speed", "acceleration", "keep_out", "hold")
 _NO_TARGET = (math.nan,) * 6
@@ -67,12 +75,13 @@ def stop_shift(ops, h, u):
     Exact for the discrete braking profile: ``min over n >= 0 of h / (n + 1) + u n / 2``,
     evaluated at the three integers around the analytic minimiser.
     """
+    mn, mx = ops.minimum, ops.maximum
     n0 = ops.floor((ops.sqrt(8.0 * h / u + 1.0) - 1.0) * 0.5)
-    nm = ops.maximum(n0 - 1.0, 0.0)
+    nm = mx(n0 - 1.0, 0.0)
     g0 = h / (n0 + 1.0) + u * n0 * 0.5
     g1 = h / (n0 + 2.0) + u * (n0 + 1.0) * 0.5
     gm = h / (nm + 1.0) + u * nm * 0.5
-    return ops.minimum(ops.minimum(g0, g1), gm)
+    return mn(mn(g0, g1), gm)
 
 
 def stop_distance(ops, s, u):
@@ -82,24 +91,30 @@ def stop_distance(ops, s, u):
     return (n + 1.0) * s - u * n * (n + 1.0) * 0.5
 
 
-def joint_window(ops, q, v, lo, hi, sv, u, dt):
+def joint_window(ops, q, v, lo, hi, sv, u, dt, hs=INF):
     """Admissible next position [qlo, qhi] of one actuator.
 
     Parameters are one actuator's position ``q``, speed ``v``, safe range ``lo..hi``, the
     speed-limited step ``sv = vel * dt``, ``u = acc * dt**2`` and ``dt``; either backend.
+    ``hs`` is a distance to a limit beyond which braking cannot bind (the stopping distance
+    from full speed, rounded up): the braking bound is only evaluated nearer than that.
 
     Returns
     -------
     qlo, qhi, s_acc_up, s_brake_up, s_acc_dn, s_brake_dn
-        The window and the parts of its two half-widths (for the report).
+        The window and the parts of its two half-widths (for the report; a braking part that
+        cannot bind is +inf).
     """
+    mn = ops.minimum
     s = v * dt
     acc_up = s + u
     acc_dn = u - s
-    brake_up = stop_shift(ops, ops.maximum(hi - q, 0.0), u)
-    brake_dn = stop_shift(ops, ops.maximum(q - lo, 0.0), u)
-    up = ops.minimum(ops.minimum(sv, acc_up), brake_up)
-    dn = ops.minimum(ops.minimum(sv, acc_dn), brake_dn)
+    h_up = ops.maximum(hi - q, 0.0)
+    h_dn = ops.maximum(q - lo, 0.0)
+    brake_up = ops.where_lazy(h_up < hs, lambda: stop_shift(ops, h_up, u), INF)
+    brake_dn = ops.where_lazy(h_dn < hs, lambda: stop_shift(ops, h_dn, u), INF)
+    up = mn(mn(sv, acc_up), brake_up)
+    dn = mn(mn(sv, acc_dn), brake_dn)
     return q - dn, q + up, acc_up, brake_up, acc_dn, brake_dn
 
 
@@ -136,7 +151,8 @@ class SafetyFilter:
     q0 : array_like, shape (6,)
         Rest position the filter starts from (the platform's neutral), inside the safe range.
     keepout : object, optional
-        A keep-out model with ``margin(ops, q, stop) -> clearance`` (see module docstring).
+        A keep-out model with ``check(ops, q, qn, u) -> bool`` and ``margin(ops, q, qn, u)``
+        (see the module docstring).
     """
 
     def __init__(self, limits: ActuatorLimits, dt: float, q0, keepout: Any = None):
@@ -150,6 +166,9 @@ class SafetyFilter:
         self.hi = tuple(float(x) for x in limits.upper_safe)
         self.sv = tuple(float(x) * self.dt for x in limits.vel)
         self.u = tuple(float(x) * self.dt * self.dt for x in limits.acc)
+        # beyond this distance from a limit, braking cannot bind (stop distance from full speed)
+        self.hs = tuple(stop_distance(SCALAR_OPS, self.sv[i], self.u[i]) * (1 + 1e-9) + 1e-12
+                        for i in range(6))
         self._vmax = tuple(float(x) for x in limits.vel)
         self._amax = tuple(float(x) for x in limits.acc)
         self.q0 = np.array(q0, dtype=float).reshape(6)
@@ -231,10 +250,12 @@ class SafetyFilter:
         q, v, dt = self._q, self._v, self.dt
         t = [float(x) for x in target]
         valid = bool(valid) and all(-math.inf < x < math.inf for x in t)
-        win = [joint_window(ops, q[i], v[i], self.lo[i], self.hi[i], self.sv[i], self.u[i], dt)
-               for i in range(6)]
+        lo_, hi_, sv_, u_, hs_ = self.lo, self.hi, self.sv, self.u, self.hs
+        win = [joint_window(ops, q[i], v[i], lo_[i], hi_[i], sv_[i], u_[i], dt, hs_[i]) for i in range(6)]
         self._samples += 1
-        if valid and all(win[i][0] <= t[i] <= win[i][1] for i in range(6)):
+        tp = self._tprev
+        if (valid and all(win[i][0] <= t[i] <= win[i][1] for i in range(6))
+                and all(not abs(tp[i] - q[i]) > self.u[i] for i in range(6))):
             qn = tuple(t)
             if self._keepout_ok(ops, qn, q):
                 self._commit(qn)
@@ -255,7 +276,6 @@ class SafetyFilter:
             return brake
         kinds = set()
         cand = []
-        tp = self._tprev
         for i in range(6):
             qlo, qhi, acc_up, brake_up, acc_dn, brake_dn = win[i]
             ti = t[i]
@@ -293,7 +313,7 @@ class SafetyFilter:
         vt = (ti - tprev) / dt if -math.inf < tprev < math.inf else 0.0
         vmax = self._vmax[i]
         vt = -vmax if vt < -vmax else (vmax if vt > vmax else vt)
-        e = ti - qi
+        e = ti - (qi + vt * dt)           # the gap left after following the target's speed
         ae = abs(e)
         w = min(math.sqrt(self._amax[i] * ae), 0.5 * ae / dt)
         return vt + (w if e > 0 else -w)
@@ -313,15 +333,19 @@ class SafetyFilter:
         prevq = np.empty_like(T)
         prevq[0] = q0
         prevq[1:] = T[:-1]
-        vel = (T - prevq) / dt           # speed after each step, as _commit computes it
+        with np.errstate(invalid="ignore", over="ignore"):
+            vel = (T - prevq) / dt       # speed after each step, as _commit computes it
         prevv = np.empty_like(T)
         prevv[0] = self._v
         prevv[1:] = vel[:-1]
         ok = valid.copy()
+        # caught up with the previous target (rows after the first: trivially, q == target)
+        caught = all(not abs(self._tprev[i] - self._q[i]) > self.u[i] for i in range(6))
+        ok[0] &= caught
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             for i in range(6):
                 qlo, qhi = joint_window(ARRAY_OPS, prevq[:, i], prevv[:, i], self.lo[i], self.hi[i],
-                                        self.sv[i], self.u[i], dt)[:2]
+                                        self.sv[i], self.u[i], dt, self.hs[i])[:2]
                 ok &= (qlo <= T[:, i]) & (T[:, i] <= qhi)
             bad = np.flatnonzero(~ok)
             m = int(bad[0]) if bad.size else B

@@ -28,12 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError, PlatformError
+from ..errors import ConfigError
 from ..units import DEG
 from .base import (ARRAY_OPS, INF, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE,
-                   LAB_TO_BASE, SCALAR_OPS, TWO_PI, ActuatorLimits, ChainPlatform,
-                   base_to_lab_pose, check_keys, load_model_file, model_number, model_vector,
-                   packaged_model)
+                   LAB_TO_BASE, SCALAR_OPS, TWO_PI, ActuatorLimits, ChainPlatform, base_to_lab_pose,
+                   check_keys, load_model_file, model_number, model_vector, packaged_model)
 from .limits import PlatformLimits
 from .safety import SafetyFilter
 
@@ -191,11 +190,22 @@ def _ik_cols(ops, P: OpwParameters, R, p):
         sn1, cs1 = ops.sin(th1[j]), ops.cos(th1[j])
         t23 = th2[j] + th3[j]
         s23, c23 = ops.sin(t23), ops.cos(t23)
-        m = r02 * s23 * cs1 + r12 * s23 * sn1 + r22 * c23
+        # forearm axis f = Rz(t1) Ry(t23) e_z; cos t5 = f . z_tool, sin t5 = |f x z_tool|
+        # (the cross product keeps full precision near the wrist singularity t5 = 0)
+        fx, fy, fz = cs1 * s23, sn1 * s23, c23
+        m = r02 * fx + r12 * fy + r22 * fz
+        gx, gy, gz = fy * r22 - fz * r12, fz * r02 - fx * r22, fx * r12 - fy * r02
         t4 = ops.atan2(r12 * cs1 - r02 * sn1, r02 * c23 * cs1 + r12 * c23 * sn1 - r22 * s23)
-        t5 = ops.atan2(ops.sqrt(ops.maximum(1.0 - m * m, 0.0)), m)
-        t6 = ops.atan2(r01 * s23 * cs1 + r11 * s23 * sn1 + r21 * c23,
-                       -r00 * s23 * cs1 - r10 * s23 * sn1 - r20 * c23)
+        t5 = ops.atan2(ops.sqrt(gx * gx + gy * gy + gz * gz), m)
+        # t6 from row 1 of Rz(-t4) R_ce = Ry(t5) Rz(t6), which does not involve t5: exact
+        # also at the wrist singularity, where t4 alone is arbitrary and t4 + t6 is fixed
+        s4, c4 = ops.sin(t4), ops.cos(t4)
+        xc0, xc1, xc2 = cs1 * c23, sn1 * c23, -s23
+        ex = xc0 * r00 + xc1 * r10 + xc2 * r20
+        ey = xc0 * r01 + xc1 * r11 + xc2 * r21
+        yx = -sn1 * r00 + cs1 * r10
+        yy = -sn1 * r01 + cs1 * r11
+        t6 = ops.atan2(c4 * yx - s4 * ex, c4 * yy - s4 * ey)
         arm.append((th1[j], th2[j], th3[j]))
         wrist.append((t4, t5, t6))
     sols = []
@@ -233,21 +243,21 @@ def choose_branch(ops, sols, prev, lo, hi, w, switch_time: float = SWITCH_TIME_S
         IK_OK, IK_OUT_OF_RANGE or IK_UNREACHABLE.
     """
     pen = switch_time * switch_time
+    floor, where, isfinite = ops.floor, ops.where, ops.isfinite
+    joints = tuple(zip(prev, w, lo, hi))
     dists = []
     cands = []
-    for c in range(len(sols)):
-        sc = sols[c]
+    for sc in sols:
         qc = []
         d = 0.0
         inr = True
-        for i in range(6):
-            th = sc[i]
-            x = th + TWO_PI * ops.floor((prev[i] - th) * INV_2PI + 0.5)
+        for th, (p, wi, l, h) in zip(sc, joints):
+            x = th + TWO_PI * floor((p - th) * INV_2PI + 0.5)
             qc.append(x)
-            e = (x - prev[i]) * w[i]
+            e = (x - p) * wi
             d = d + e * e
-            inr = inr & (x >= lo[i]) & (x <= hi[i])
-        d = ops.where(ops.isfinite(d), ops.where(inr, d, d + pen), INF)
+            inr = inr & (x >= l) & (x <= h)
+        d = where(isfinite(d), where(inr, d, d + pen), INF)
         dists.append(d)
         cands.append(qc)
     k = ops.argmin_first(dists)
@@ -565,6 +575,7 @@ class RobotKeepOut:
         self.ua_r = model.upper_arm_radius + model.arm_margin
         self.fa_r = model.forearm_radius + model.arm_margin
         self.fa_f = model.forearm_fraction
+        self._last_fk = (None, None, None)
 
     def clearances(self, ops, q):
         """Clearance (m) of the cabin corners to the floor, the base cylinder and the arm."""
@@ -578,29 +589,34 @@ class RobotKeepOut:
             d = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
             dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
             segd.append((a, d, 1.0 / dd, rad))
+        sqrt, mn, mx, where, clip = ops.sqrt, ops.minimum, ops.maximum, ops.where, ops.clip
+        floor_level, base_r, base_h = self.floor_level, self.base_r, self.base_h
+        px, py, pz = p
         floor = None
         base = None
         arm = None
         for cx, cy, cz in self.corners:
-            x = p[0] + r00 * cx + r01 * cy + r02 * cz
-            y = p[1] + r10 * cx + r11 * cy + r12 * cz
-            z = p[2] + r20 * cx + r21 * cy + r22 * cz
-            fl = z - self.floor_level
-            dr = ops.sqrt(x * x + y * y) - self.base_r
-            dz = z - self.base_h
-            drp = ops.maximum(dr, 0.0)
-            dzp = ops.maximum(dz, 0.0)
-            bc = ops.where((dr > 0.0) | (dz > 0.0), ops.sqrt(drp * drp + dzp * dzp), ops.maximum(dr, dz))
+            x = px + r00 * cx + r01 * cy + r02 * cz
+            y = py + r10 * cx + r11 * cy + r12 * cz
+            z = pz + r20 * cx + r21 * cy + r22 * cz
+            fl = z - floor_level
+            dr = sqrt(x * x + y * y) - base_r
+            dz = z - base_h
+            drp = mx(dr, 0.0)
+            dzp = mx(dz, 0.0)
+            bc = where((dr > 0.0) | (dz > 0.0), sqrt(drp * drp + dzp * dzp), mx(dr, dz))
             ac = None
-            for a, d, inv, rad in segd:
-                ex, ey, ez = x - a[0], y - a[1], z - a[2]
-                tt = ops.clip((ex * d[0] + ey * d[1] + ez * d[2]) * inv, 0.0, 1.0)
-                fx, fy, fz = ex - tt * d[0], ey - tt * d[1], ez - tt * d[2]
-                c_ = ops.sqrt(fx * fx + fy * fy + fz * fz) - rad
-                ac = c_ if ac is None else ops.minimum(ac, c_)
-            floor = fl if floor is None else ops.minimum(floor, fl)
-            base = bc if base is None else ops.minimum(base, bc)
-            arm = ac if arm is None else ops.minimum(arm, ac)
+            for (ax_, ay_, az_), (dx, dy, dz_), inv, rad in segd:
+                ex, ey, ez = x - ax_, y - ay_, z - az_
+                tt = clip((ex * dx + ey * dy + ez * dz_) * inv, 0.0, 1.0)
+                fx, fy, fz = ex - tt * dx, ey - tt * dy, ez - tt * dz_
+                c_ = sqrt(fx * fx + fy * fy + fz * fz) - rad
+                ac = c_ if ac is None else mn(ac, c_)
+            floor = fl if floor is None else mn(floor, fl)
+            base = bc if base is None else mn(base, bc)
+            arm = ac if arm is None else mn(arm, ac)
+        if ops is SCALAR_OPS:
+            self._last_fk = (q, R, p)
         return floor, base, arm
 
     def _lower_bound(self, ca, cb, delta):
@@ -764,7 +780,9 @@ class SerialRobot(ChainPlatform):
         return (f00, f01, f02, f10, f11, f12, f20, f21, f22), (px, py, pz)
 
     def _head_pose_from_joints(self, ops, q):
-        R, p, _ = _fk_cols(ops, self.P, q)
+        last_q, R, p = self.keepout._last_fk
+        if ops is not SCALAR_OPS or last_q is None or tuple(last_q) != tuple(q):
+            R, p, _ = _fk_cols(ops, self.P, q)
         M, m = self._M, self._m
         r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
         H = (r00 * M[0] + r01 * M[3] + r02 * M[6], r00 * M[1] + r01 * M[4] + r02 * M[7],

@@ -50,17 +50,23 @@ def plot_actuators(run, path) -> Path:
         if lim.upper[i] < amax + 2 * span:
             hi_v = lim.upper[i] + 0.05 * span
         ax.set_ylim(lo_v * k, hi_v * k)
+        ax.text(0.01, 0.04, f"range {lim.lower[i] * k:.4g} .. {lim.upper[i] * k:.4g} {unit}, "
+                f"margin {lim.margin[i] * k:.3g}", transform=ax.transAxes, fontsize=7, color="C3")
         ax.set_ylabel(f"{name} ({unit})")
         ax = axes[i, 1]
         ax.plot(t, run.actuator_vel[:, i] * k, color="C1", lw=1.0)
         for y in (-lim.vel[i], lim.vel[i]):
             ax.axhline(y * k, color="C3", lw=0.8)
         ax.set_ylabel(f"d{name} ({unit}/s)")
+        peak = float(np.nanmax(np.abs(run.actuator_vel[:, i]))) / lim.vel[i]
+        ax.text(0.01, 0.04, f"peak {100 * peak:.0f} % of limit", transform=ax.transAxes, fontsize=7)
         ax = axes[i, 2]
         ax.plot(t, run.actuator_acc[:, i] * k, color="C2", lw=0.8)
         for y in (-lim.acc[i], lim.acc[i]):
             ax.axhline(y * k, color="C3", lw=0.8)
         ax.set_ylabel(f"dd{name} ({unit}/s^2)")
+        peak = float(np.nanmax(np.abs(run.actuator_acc[:, i]))) / lim.acc[i]
+        ax.text(0.01, 0.04, f"peak {100 * peak:.0f} % of limit", transform=ax.transAxes, fontsize=7)
     axes[0, 0].legend(loc="upper right", fontsize=7)
     axes[0, 0].set_title("position (red: limits, dotted: with margin)")
     axes[0, 1].set_title("speed")
