@@ -56,3 +56,19 @@ def test_unknown_options_status_2(tmp_path):
     with pytest.raises(SystemExit) as e:
         main(["run", "--cueing", "magic"])
     assert e.value.code == 2
+
+
+def test_run_with_limits_file(tmp_path):
+    from washout.platform.limits import default_limits
+    from washout.io import write_json
+
+    lim = default_limits().to_dict()
+    lim["pose_max"][0] = 0.01  # a 1 cm surge envelope: the pitch doublet must break it
+    path = write_json(tmp_path / "env.json", {"limits": lim})
+    out = tmp_path / "o"
+    assert main(["run", "--scenario", "pitch_doublet", "--limits", str(path), "--out", str(out), "--no-plots"]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["envelope_ok"] is False and m["platform"]["x"]["pose_ok"] is False
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"pose_min": [1]}')
+    assert main(["run", "--scenario", "pitch_doublet", "--limits", str(bad), "--out", str(out)]) == 2

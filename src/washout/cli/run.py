@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--params", metavar="FILE", help="parameters of the cueing algorithm (TOML or JSON)")
     p.add_argument("--platform", metavar="NAME", help="platform model: irb7600 or hexapod "
                                                       "(default: ideal cabin in the placeholder envelope)")
+    p.add_argument("--limits", metavar="FILE", help="platform envelope for the metrics (JSON from "
+                                                    "'washout robot envelope --json', or TOML); default: "
+                                                    "the platform's own envelope, else the placeholder")
     p.add_argument("--vestibular", default="telban_cardullo",
                    help="vestibular model: telban_cardullo, reid_nahon, young_meiry")
     p.add_argument("--rate", type=float, metavar="HZ", help="resample the input to this rate")
@@ -82,8 +85,13 @@ def main(args: argparse.Namespace) -> int:
         platform = get_platform(args.platform)
     scaling = Scaling(enabled=not args.no_scaling)
     _progress(f"[2/4] cueing ({args.cueing})" + (f" and platform ({args.platform})" if platform else ""))
+    limits = None
+    if args.limits:
+        from ..platform.limits import load_limits
+
+        limits = load_limits(args.limits)
     pipe = Pipeline(trace.dt, args.cueing, scaling=scaling, vestibular=get_model(args.vestibular),
-                    platform=platform, params=args.params)
+                    platform=platform, limits=limits, params=args.params)
     res = pipe.run(trace)
     out = Path(args.out)
     _progress(f"[3/4] writing results to {out}")

@@ -121,3 +121,34 @@ def default_limits() -> PlatformLimits:
         acc_max=[6.0, 6.0, 6.0, 300 * DEG, 300 * DEG, 300 * DEG],
         source="placeholder envelope (washout.platform.limits.default_limits)",
     )
+
+
+def load_limits(path) -> PlatformLimits:
+    """Read platform limits from a file.
+
+    Accepts the JSON written by ``washout robot envelope --json`` (its ``limits`` table), or a
+    JSON/TOML mapping with ``pose_min``, ``pose_max``, ``vel_max``, ``acc_max`` (SI units).
+    """
+    import json
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such limits file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'} ({exc})") from None
+    if isinstance(data, dict) and "limits" in data:
+        data = data["limits"]
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a table of platform limits")
+    try:
+        return PlatformLimits.from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
