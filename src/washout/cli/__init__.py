@@ -15,7 +15,7 @@ from .. import __version__
 from ..errors import WashoutError
 
 #: sub-command modules, in the order ``washout --help`` lists them
-COMMAND_MODULES = ("run", "scenario", "trace", "design", "tune", "robot", "stream")
+COMMAND_MODULES = ("run", "scenario", "trace", "design", "tune", "experiment", "robot", "stream")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -192,14 +192,19 @@ class YawWeights(_Weights):
     _positive = ("q_w", "r_int", "r_rate", "gamma_w")
 
 
-#: default weights; justified in docs/optimal.md (perception errors weighed in units of their
-#: thresholds, platform states in units of the envelope, then scaled on the reference scenarios)
-DEFAULT_SURGE_PITCH = dict(q_f=1.0, q_w=30.0, r_int=0.05, r_pos=0.5, r_vel=0.2, r_tilt=0.5,
-                           r_acc=0.05, r_rate=5.0, gamma_f=0.3, gamma_w=0.3)
-DEFAULT_SWAY_ROLL = dict(q_f=1.0, q_w=30.0, r_int=0.05, r_pos=0.5, r_vel=0.2, r_tilt=0.5,
-                         r_acc=0.05, r_rate=5.0, gamma_f=0.3, gamma_w=0.3)
-DEFAULT_HEAVE = dict(q_f=1.0, r_int=0.05, r_pos=1.0, r_vel=0.2, r_acc=0.05, gamma_f=0.3)
-DEFAULT_YAW = dict(q_w=30.0, r_int=0.05, r_angle=1.0, r_rate=5.0, gamma_w=0.3)
+#: Default weights (SI; justified in docs/optimal.md). Start: Bryson's rule, errors in units of
+#: their perception thresholds (q = 1 / threshold^2), platform states and inputs in units of the
+#: placeholder envelope; then each channel's multipliers were searched (Nelder-Mead) on the ten
+#: built-in scenarios for the lowest threshold-normalised perception error with every scenario
+#: inside 80 % of the envelope, and rounded to two significant figures; last, the pairs' rate
+#: shaping (gamma_w) and the sway acceleration weight were moved to where every entry reduces to
+#: the 5th-order form within 5 % at no cost in perception error.
+DEFAULT_SURGE_PITCH = dict(q_f=35.0, q_w=1100.0, r_int=0.04, r_pos=26.0, r_vel=2.0, r_tilt=57.0,
+                           r_acc=0.29, r_rate=5.7, gamma_f=0.25, gamma_w=1.0)
+DEFAULT_SWAY_ROLL = dict(q_f=35.0, q_w=900.0, r_int=6.0e-4, r_pos=6.5e-4, r_vel=0.052, r_tilt=1.6,
+                         r_acc=0.5, r_rate=770.0, gamma_f=2.1, gamma_w=0.25)
+DEFAULT_HEAVE = dict(q_f=13.0, r_int=1.0, r_pos=10.0, r_vel=3.0, r_acc=0.028, gamma_f=0.5)
+DEFAULT_YAW = dict(q_w=490.0, r_int=1.3e-5, r_angle=0.56, r_rate=5.9, gamma_w=690.0)
 
 _CHANNEL_TYPES = {"surge_pitch": PairWeights, "sway_roll": PairWeights,
                   "heave": HeaveWeights, "yaw": YawWeights}

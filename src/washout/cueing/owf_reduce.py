@@ -461,14 +461,17 @@ def _sanathanan_koerner(H, s, dc, nn, den0, iters=30):
 
 
 def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
-                 band: tuple[float, float] = BAND, npts: int = 200) -> tuple[ReducedEntry, dict]:
+                 band: tuple[float, float] = BAND, npts: int = 200,
+                 lawson: int = 8) -> tuple[ReducedEntry, dict]:
     """Reduce one filter entry W(s) = s^k R(s) to the paper's form s^k N(s) / D(s).
 
     Steps: (1) balanced singular perturbation of R to ``order`` states (python-control
     ``balred``, ``method='matchdc'``, so the DC gain is kept); (2) its numerator projected onto
     degree ``order - k`` by relative least squares (the structure: W proper with exactly k
     zeros at the origin); (3) Sanathanan-Koerner iterations from the balanced poles; (4) a
-    Levenberg-Marquardt polish of all free coefficients on the relative error. Throughout the
+    Levenberg-Marquardt polish of all free coefficients on the relative error, followed (when
+    the error is above 0.1%) by ``lawson`` Lawson reweightings that move the least-squares fit
+    towards the minimax one (the worst pointwise error is what is reported). Throughout the
     DC gain of R (the sustained tilt per unit input for the tilt entries) is held exactly, and
     only stable results are accepted; the best is returned.
 
@@ -484,6 +487,8 @@ def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
         Frequency band of the fit, rad/s.
     npts : int
         Number of log-spaced fitting frequencies in the band.
+    lawson : int
+        Number of Lawson reweighting rounds.
 
     Returns
     -------
@@ -546,25 +551,35 @@ def reduce_entry(rest: control.StateSpace, origin_zeros: int, order: int = 5,
     if np.all(np.roots(den0).real < 0):
         candidates.append((proj_err, num1, den0))
     # (3) Sanathanan-Koerner from the balanced poles
-    skb = _sanathanan_koerner(H, s, dc, nn, den0)
+    skb = _sanathanan_koerner(H, s, dc, nn, den0, iters=15)
     if skb is not None:
         candidates.append((err_eval(skb[1], skb[2]), skb[1], skb[2]))
-    # (4) Levenberg-Marquardt polish from each candidate
-    polished = []
-    for _, num, den in candidates:
-        x0 = np.concatenate([num[:-1], den[1:]])
-        try:
-            sol = optimize.least_squares(resid, x0, jac=jac, method="lm", x_scale="jac",
-                                         xtol=1e-12, ftol=1e-12, max_nfev=100 * (x0.size + 1))
-        except (ValueError, np.linalg.LinAlgError):
-            continue
-        n2, d2 = unpack(sol.x)
-        if np.all(np.isfinite(d2)) and np.all(np.roots(d2).real < 0):
-            polished.append((err_eval(n2, d2), n2, d2))
-    candidates += polished
     if not candidates:
         raise DesignError("reduction: no stable reduced entry found")
     best_err, best_num, best_den = min(candidates, key=lambda c: c[0])
+    # (4) Levenberg-Marquardt polish of the best candidate, then Lawson reweighting towards the
+    # minimax (worst-point) error, which is what is reported
+    x = np.concatenate([best_num[:-1], best_den[1:]])
+    wt = np.ones(s.size)
+    for it in range(1 + lawson):
+        W2 = np.concatenate([wt, wt])
+        try:
+            sol = optimize.least_squares(lambda z: W2 * resid(z), x, jac=lambda z: W2[:, None] * jac(z),
+                                         method="lm", x_scale="jac", xtol=1e-10, ftol=1e-10,
+                                         max_nfev=40 * (x.size + 1))
+        except (ValueError, np.linalg.LinAlgError):
+            break
+        n2, d2 = unpack(sol.x)
+        if not (np.all(np.isfinite(sol.x)) and np.all(np.roots(d2).real < 0)):
+            break
+        x = sol.x
+        e2 = err_eval(n2, d2)
+        if e2 < best_err:
+            best_err, best_num, best_den = e2, n2, d2
+        r = np.abs(np.polyval(n2, s) / (np.polyval(d2, s) * H) - 1.0)
+        if best_err <= 1e-3:
+            break
+        wt = np.maximum(wt * r / max(float(np.mean(wt * r)), 1e-300), 1e-3)
     entry = ReducedEntry(k, tuple(best_num), tuple(best_den), best_err)
     return entry, {"balred_error": balred_err, "projected_error": proj_err, "error": best_err}
 

@@ -622,3 +622,45 @@ def packaged_model(name: str):
     from importlib import resources
 
     return resources.files("washout.platform").joinpath("models", name)
+
+
+def parse_overrides(ov: dict, owner: str, vectors: dict[str, str], acc_field: str = "acc") -> dict:
+    """Validate user overrides of a platform model and map them to dataclass fields.
+
+    Parameters
+    ----------
+    ov : dict
+        The overrides given (``acc_scale`` is a positive factor on ``acc_field``).
+    owner : str
+        Name used in messages ("robot", "hexapod").
+    vectors : dict
+        Allowed 6-vector keys and the dataclass field each replaces.
+
+    Returns
+    -------
+    dict
+        Field name -> new value, ready for ``dataclasses.replace``.
+    """
+    import math
+
+    allowed = set(vectors) | {"acc_scale"}
+    unknown = set(ov) - allowed
+    if unknown:
+        raise ConfigError(f"unknown {owner} option(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+    kw = {}
+    for key, field_ in vectors.items():
+        if key in ov:
+            a = np.array(ov[key], float).reshape(-1)
+            if a.size != 6 or not np.all(np.isfinite(a)):
+                raise ConfigError(f"{owner} option {key} needs 6 finite values, got {ov[key]!r}")
+            kw[field_] = a
+    if "acc_scale" in ov:
+        try:
+            sc = float(ov["acc_scale"])
+        except (TypeError, ValueError):
+            sc = math.nan
+        if not (sc > 0 and math.isfinite(sc)):
+            raise ConfigError(f"{owner} option acc_scale must be positive, got {ov['acc_scale']!r}")
+        kw["__acc_scale__"] = sc
+    return kw
+

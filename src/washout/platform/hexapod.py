@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..rotations import euler_to_matrix, matrix_to_euler
-from .base import (IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE, LAB_TO_BASE,
+from .base import (parse_overrides, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE, LAB_TO_BASE,
                    ActuatorLimits, ChainPlatform, check_keys, load_model_file, model_number,
                    model_vector, packaged_model)
 from .limits import PlatformLimits
@@ -114,22 +114,10 @@ class HexapodModel:
 
     def with_overrides(self, **ov) -> HexapodModel:
         """Replace ``acc_max`` (6, m/s^2), ``acc_scale`` or ``margin`` (6, m)."""
-        allowed = {"acc_max", "acc_scale", "margin"}
-        unknown = set(ov) - allowed
-        if unknown:
-            raise ConfigError(f"unknown hexapod option(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-        kw = {}
-        for key, f in (("acc_max", "acc"), ("margin", "margin")):
-            if key in ov:
-                a = np.array(ov[key], float).reshape(-1)
-                if a.size != 6 or not np.all(np.isfinite(a)):
-                    raise ConfigError(f"hexapod option {key} needs 6 finite values, got {ov[key]!r}")
-                kw[f] = a
-        if "acc_scale" in ov:
-            s = float(ov["acc_scale"])
-            if not (s > 0 and math.isfinite(s)):
-                raise ConfigError(f"hexapod option acc_scale must be positive, got {ov['acc_scale']!r}")
-            kw["acc"] = kw.get("acc", self.acc) * s
+        kw = parse_overrides(ov, "hexapod", {"acc_max": "acc", "margin": "margin"})
+        sc = kw.pop("__acc_scale__", None)
+        if sc is not None:
+            kw["acc"] = kw.get("acc", self.acc) * sc
         if not kw:
             return self
         out = replace(self, **kw)

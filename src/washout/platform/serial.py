@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..units import DEG
-from .base import (ARRAY_OPS, INF, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE,
+from .base import (parse_overrides, ARRAY_OPS, INF, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE,
                    LAB_TO_BASE, SCALAR_OPS, TWO_PI, ActuatorLimits, ChainPlatform, base_to_lab_pose,
                    check_keys, load_model_file, model_number, model_vector, packaged_model)
 from .limits import PlatformLimits
@@ -489,22 +489,10 @@ class RobotModel:
     def with_overrides(self, **ov) -> RobotModel:
         """Replace configurable values: ``acc_max`` (6, rad/s^2), ``acc_scale`` (factor on the
         accelerations), ``margin`` (6, rad), ``neutral`` (6, rad). Unknown keys: ConfigError."""
-        allowed = {"acc_max", "acc_scale", "margin", "neutral"}
-        unknown = set(ov) - allowed
-        if unknown:
-            raise ConfigError(f"unknown robot option(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
-        kw = {}
-        for key, field_ in (("acc_max", "acc"), ("margin", "margin"), ("neutral", "neutral")):
-            if key in ov:
-                a = np.array(ov[key], float).reshape(-1)
-                if a.size != 6 or not np.all(np.isfinite(a)):
-                    raise ConfigError(f"robot option {key} needs 6 finite values, got {ov[key]!r}")
-                kw[field_] = a
-        if "acc_scale" in ov:
-            s = float(ov["acc_scale"])
-            if not (s > 0 and math.isfinite(s)):
-                raise ConfigError(f"robot option acc_scale must be positive, got {ov['acc_scale']!r}")
-            kw["acc"] = kw.get("acc", self.acc) * s
+        kw = parse_overrides(ov, "robot", {"acc_max": "acc", "margin": "margin", "neutral": "neutral"})
+        sc = kw.pop("__acc_scale__", None)
+        if sc is not None:
+            kw["acc"] = kw.get("acc", self.acc) * sc
         if not kw:
             return self
         out = replace(self, **kw)

@@ -71,3 +71,143 @@ def plot_owf_bode(design, out_dir: str | Path, w: np.ndarray | None = None) -> l
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+# ----------------------------------------------------------------------------- comparison
+class NoMotion:
+    """A cueing algorithm that keeps the cabin at neutral: the reference of "no motion at all"."""
+
+    name = "none"
+
+    def __init__(self, dt: float):
+        self.dt = float(dt)
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, u):
+        from ..motion import CabinState
+
+        z = np.zeros(6)
+        return CabinState(z, z.copy(), z.copy())
+
+    def run(self, U, t=None):
+        from ..motion import CabinTrajectory
+
+        n = np.asarray(U).shape[0]
+        t = self.dt * np.arange(n) if t is None else np.asarray(t, float)
+        z = np.zeros((n, 6))
+        return CabinTrajectory(t, z, z.copy(), z.copy())
+
+    @property
+    def state(self):
+        return None
+
+    def with_state(self, state):
+        return self
+
+    def params(self) -> dict:
+        return {"algorithm": self.name}
+
+
+def perception_error(metrics) -> float:
+    """Threshold-normalised perception error: sqrt(sum over the six axes of (RMSE / threshold)^2).
+
+    The root-sum-square of the per-axis RMS errors, each in units of its perception threshold;
+    with threshold-normalised weights it is the perception part of the LQR's own cost.
+    """
+    p = metrics.perception
+    return float(np.sqrt(sum((v["rmse"] / v["threshold"]) ** 2 for v in p.values())))
+
+
+def compare(scenarios, algorithms=("none", "classical", "optimal", "optimal-reduced"), design=None) -> list[dict]:
+    """Run scenarios through the chain with several cueing algorithms; one row per pair.
+
+    Parameters
+    ----------
+    scenarios : iterable of str
+        Scenario names (``washout.scenarios.make_trace``).
+    algorithms : iterable of str
+        'none' (cabin held at neutral), 'classical', 'optimal' (full LQR filter, default
+        weights) and 'optimal-reduced' (its 5th-order reduction).
+    design : OWFDesign, optional
+        The OWF design to use (default: ``design_owf()``).
+
+    Returns
+    -------
+    list of dict
+        Per row: scenario, algorithm, perception (RMSE, correlation per axis), the
+        threshold-normalised perception error, the paper's objective, platform usage (largest
+        |displacement| per DoF) and whether the envelope held.
+    """
+    from ..cueing import ClassicalWashout
+    from ..cueing.optimal import OptimalWashout, design_owf
+    from ..pipeline import run_chain
+    from ..scenarios import make_trace
+
+    design = design if design is not None else design_owf()
+    rows = []
+    for name in scenarios:
+        tr = make_trace(name)
+        for alg in algorithms:
+            if alg == "none":
+                cue = NoMotion(tr.dt)
+            elif alg == "classical":
+                cue = ClassicalWashout(tr.dt)
+            elif alg == "optimal":
+                cue = OptimalWashout.from_design(tr.dt, design, "full")
+            elif alg == "optimal-reduced":
+                cue = OptimalWashout.from_design(tr.dt, design, "reduced")
+            else:
+                from ..errors import ConfigError
+
+                raise ConfigError(f"unknown algorithm '{alg}' for the comparison")
+            m = run_chain(tr, cue).metrics
+            rows.append({
+                "scenario": name, "algorithm": alg,
+                "rmse": {a: v["rmse"] for a, v in m.perception.items()},
+                "correlation": {a: v["correlation"] for a, v in m.perception.items()},
+                "perception_error": perception_error(m),
+                "objective": m.objective,
+                "usage": {d: v["max_abs"] for d, v in m.platform.items()},
+                "envelope_ok": m.envelope_ok,
+            })
+    return rows
+
+
+def comparison_markdown(rows: list[dict]) -> str:
+    """The comparison rows as a Markdown table (RMSE in m/s^2 and deg/s, usage in m and deg)."""
+    from ..units import DEG
+
+    head = ("| scenario | cueing | E (thr.) | objective | RMSE fx / fy / fz [m/s^2] | RMSE p / q / r [deg/s] "
+            "| corr fx / fy / p / q | max x / y / z [m] | max roll / pitch / yaw [deg] | envelope |")
+    sep = "|" + " --- |" * 10
+    out = [head, sep]
+
+    def c(v):
+        return "-" if v is None or not np.isfinite(v) else f"{v:.2f}"
+
+    for r in rows:
+        e, k, u = r["rmse"], r["correlation"], r["usage"]
+        out.append(
+            f"| {r['scenario']} | {r['algorithm']} | {r['perception_error']:.2f} | {r['objective']:.1f} "
+            f"| {e['fx']:.3f} / {e['fy']:.3f} / {e['fz']:.3f} "
+            f"| {e['p'] / DEG:.2f} / {e['q'] / DEG:.2f} / {e['r'] / DEG:.2f} "
+            f"| {c(k['fx'])} / {c(k['fy'])} / {c(k['p'])} / {c(k['q'])} "
+            f"| {u['x']:.2f} / {u['y']:.2f} / {u['z']:.2f} "
+            f"| {u['roll'] / DEG:.1f} / {u['pitch'] / DEG:.1f} / {u['yaw'] / DEG:.1f} "
+            f"| {'ok' if r['envelope_ok'] else 'EXCEEDED'} |")
+    return "\n".join(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m washout.report.owf [SCENARIO ...]``: print the comparison table (Markdown)."""
+    import sys
+
+    names = list(argv if argv is not None else sys.argv[1:]) or ["cruise", "turn", "doublet"]
+    print(comparison_markdown(compare(names)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -32,8 +32,11 @@ COMPARISONS = {
 }
 
 
-def plot_history(history: Sequence[dict], path, title: str = "") -> Path:
-    """Best and mean feasible objective per generation (top) and infeasible candidates (bottom)."""
+def plot_history(history: Sequence[dict], path, title: str = "", seed_objective: float | None = None) -> Path:
+    """Best and mean feasible objective per generation (top) and infeasible candidates (bottom).
+
+    ``seed_objective`` draws the LQR seed's objective as a reference line.
+    """
     if not history:
         raise ConfigError("no generations to plot")
     g = np.array([h["generation"] for h in history])
@@ -42,6 +45,8 @@ def plot_history(history: Sequence[dict], path, title: str = "") -> Path:
     fig, axs = plt.subplots(2, 1, figsize=(8, 6), sharex=True, gridspec_kw={"height_ratios": [3, 1]})
     axs[0].plot(g, best, "o-", ms=3, label="best (feasible)")
     axs[0].plot(g, mean, "s--", ms=3, lw=1, label="population mean (feasible)")
+    if seed_objective is not None:
+        axs[0].axhline(seed_objective, color="k", lw=0.9, ls=":", label="LQR seed")
     axs[0].set_ylabel("objective")
     axs[0].grid(alpha=0.3)
     axs[0].legend(fontsize=8)
@@ -73,7 +78,7 @@ def plot_comparison(initial, tuned, kind: str, path, title: str = "", limits=Non
         Image to write.
     title : str
     limits : PlatformLimits, optional
-        Draws the envelope on the cabin-angle panel.
+        Draws the envelope on the cabin-angle panel (when the motion uses over 30% of it).
     """
     if kind not in COMPARISONS:
         raise ConfigError(f"unknown comparison '{kind}'; choose from {', '.join(COMPARISONS)}")
@@ -89,7 +94,8 @@ def plot_comparison(initial, tuned, kind: str, path, title: str = "", limits=Non
     else:
         axs[0].plot(t, initial.achieved.pose[:, dof] / DEG, lw=1.1, label="initial OWF (LQR)")
         axs[0].plot(t, tuned.achieved.pose[:, dof] / DEG, lw=1.1, ls="--", label="OWF-GA")
-        if limits is not None:
+        used = max(np.max(np.abs(initial.achieved.pose[:, dof])), np.max(np.abs(tuned.achieved.pose[:, dof])))
+        if limits is not None and used > 0.3 * min(-limits.pose_min[dof], limits.pose_max[dof]):
             for v in (limits.pose_min[dof], limits.pose_max[dof]):
                 axs[0].axhline(v / DEG, color="r", lw=0.8, ls=":")
         axs[0].set_ylabel(f"cabin {label} angle [deg]")

@@ -245,7 +245,8 @@ def write_outputs(report_result: TuneResult, out: str | Path, comparisons: list[
         fdir = out / "figures"
         if hist:
             files.append(plot_history(hist, fdir / "objective_history.png",
-                                      title=f"GA tuning on {', '.join(res.config.scenarios)}"))
+                                      title=f"GA tuning on {', '.join(res.config.scenarios)}",
+                                      seed_objective=params.objective.get("seed")))
         limits, _ = envelope(res.config)
         for c in comparisons:
             for kind, (num, label, _, _) in COMPARISONS.items():
@@ -280,5 +281,6 @@ def summary_lines(report: TuningReport) -> list[str]:
              + ("" if res.complete else " (not complete)")]
     for c in report.comparisons:
         lines.append(f"  {c.name:<18s} {c.role:<10s} objective {c.seed['objective']:.4g} -> {c.tuned['objective']:.4g} "
-                     f"({100 * c.change():+.1f}%), in envelope: {'yes' if c.tuned['envelope_ok'] else 'NO'}")
+                     f"({100 * c.change():+.1f}%), in envelope: seed {'yes' if c.seed['envelope_ok'] else 'NO'}, "
+                     f"tuned {'yes' if c.tuned['envelope_ok'] else 'NO'}")
     return lines

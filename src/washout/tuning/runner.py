@@ -350,13 +350,25 @@ def envelope(config: TuneConfig) -> tuple[PlatformLimits, Any]:
 
 
 def seed_coefficients(config: TuneConfig) -> ReducedOWFCoefficients:
-    """The LQR optimal washout filter reduced to the paper's form: the genetic algorithm's seed."""
-    from ..cueing.optimal import OWFConfig, design_owf
-    from ..perception.vestibular import get_model
+    """The LQR optimal washout filter reduced to the paper's form: the genetic algorithm's seed.
 
-    cfg = OWFConfig.from_dict(_thaw(config.owf)) if config.owf else OWFConfig()
-    cfg = replace(cfg, vestibular=config.vestibular)
-    return design_owf(get_model(config.vestibular), cfg, reduce=True).reduced_coefficients()
+    The design is deterministic, so it is computed once per (weights, vestibular model) in a process.
+    """
+    import json
+
+    key = (json.dumps(_thaw(config.owf), sort_keys=True), config.vestibular)
+    hit = _SEED_CACHE.get(key)
+    if hit is None:
+        from ..cueing.optimal import OWFConfig, design_owf
+        from ..perception.vestibular import get_model
+
+        cfg = OWFConfig.from_dict(_thaw(config.owf)) if config.owf else OWFConfig()
+        cfg = replace(cfg, vestibular=config.vestibular)
+        hit = _SEED_CACHE[key] = design_owf(get_model(config.vestibular), cfg, reduce=True).reduced_coefficients()
+    return hit
+
+
+_SEED_CACHE: dict = {}
 
 
 def build_problem(config: TuneConfig, *, notice: Callable[[str], None] | None = None) -> TuningProblem:
