@@ -4,6 +4,9 @@ the genetic algorithm's per-candidate cost (coefficients -> filter -> 60 s at 10
 per-sample cost of ``step``."""
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -47,6 +50,21 @@ def _step_us(cue, U, n=5000):
     return float(np.median(ts) * 1e6), float(np.percentile(ts, 99) * 1e6)
 
 
+def ga_candidate(design=None, U60=None, label: str = "") -> None:
+    """Print the cost of one GA candidate: coefficients -> discrete filter -> 60 s at 100 Hz."""
+    design = design if design is not None else design_owf()
+    U60 = U60 if U60 is not None else flight(60.0)
+    coeffs = design.reduced_coefficients()
+
+    def candidate():
+        return OptimalWashout.from_reduced(DT, coeffs).run(U60)
+
+    t_build, _ = timed(OptimalWashout.from_reduced, DT, coeffs, repeat=20)
+    t_cand, _ = timed(candidate, repeat=20)
+    print(f"GA candidate (coefficients -> filter -> 60 s at {RATE:g} Hz), {label}: {t_cand * 1e3:.2f} ms "
+          f"(of which building the filter {t_build * 1e3:.2f} ms)")
+
+
 def main() -> None:
     print(f"machine: {machine()}")
     t_design, design = timed(design_owf, repeat=3)
@@ -68,16 +86,13 @@ def main() -> None:
     print(f"  optimal, full LQR      {t_f:7.3f} s  ({n / t_f:,.0f} samples/s), ratio to classical {t_f / t_c:.2f}")
     print(f"  optimal, reduced       {t_r:7.3f} s  ({n / t_r:,.0f} samples/s), ratio to classical {t_r / t_c:.2f}")
 
-    coeffs = design.reduced_coefficients()
-    U60 = U[: int(60 * RATE)]
-
-    def candidate():
-        return OptimalWashout.from_reduced(DT, coeffs).run(U60)
-
-    t_build, _ = timed(OptimalWashout.from_reduced, DT, coeffs, repeat=20)
-    t_cand, _ = timed(candidate, repeat=20)
-    print(f"GA candidate (coefficients -> filter -> 60 s at {RATE:g} Hz): {t_cand * 1e3:.2f} ms "
-          f"(of which building the filter {t_build * 1e3:.2f} ms)")
+    ga_candidate(design, U[: int(60 * RATE)], "this process")
+    # the tuner's worker processes run with one BLAS thread (washout.tuning._threads); measure there too
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    code = "from bench.bench_optimal import ga_candidate; ga_candidate(label='one BLAS thread')"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    print(out.stdout.strip() or out.stderr.strip().splitlines()[-1])
     for label, cue in (("classical", cw), ("optimal full", full), ("optimal reduced", reduced)):
         med, p99 = _step_us(cue, U)
         print(f"step() {label:16s} median {med:5.1f} us, 99th percentile {p99:5.1f} us")

@@ -61,3 +61,17 @@ def test_washout_run_with_the_optimal_filter(tmp_path):
         assert metrics["cueing"]["parameters"]["algorithm"] == "optimal"
         assert metrics["cueing"]["parameters"]["form"] == ("reduced" if extra else "full")
         assert metrics["envelope_ok"]
+
+
+def test_comparison_table_rows_and_markdown():
+    from washout.report.owf import compare, comparison_markdown, summary_markdown
+
+    rows = compare(["pitch_doublet"], algorithms=("none", "classical", "optimal"))
+    assert [r["algorithm"] for r in rows] == ["none", "classical", "optimal"]
+    none, _, owf = rows
+    assert none["usage"]["pitch"] == 0.0 and none["envelope_fraction"] == 0.0
+    assert owf["usage"]["pitch"] > 0.0
+    assert owf["perception_error"] < none["perception_error"]
+    table = comparison_markdown(rows)
+    assert table.count("\n") == 4 and "| pitch_doublet | optimal |" in table
+    assert "E optimal" in summary_markdown(rows)

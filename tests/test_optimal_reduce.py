@@ -68,10 +68,10 @@ def test_plain_balanced_truncation_loses_the_washout_the_structured_one_keeps(de
     trunc = control.balred(ch.entry(0, 0), 5, method="truncate")
     assert abs(trunc.dcgain()) > 1e-6
     match = control.balred(ch.entry(0, 0), 5, method="matchdc")
-    slope = np.log10(abs(match(1e-4j)) / abs(match(1e-5j)))
+    slope = np.log10(abs(match(1e-5j)) / abs(match(1e-6j)))
     assert slope < 2.5
     e = ch.reduced[0][0]
-    assert np.log10(abs(e(1e-4j)) / abs(e(1e-5j))) == pytest.approx(3.0, abs=1e-6)
+    assert np.log10(abs(e(1e-5j)) / abs(e(1e-6j))) == pytest.approx(3.0, abs=1e-4)
     U = np.zeros((int(400 / DT), 6))
     U[:, 0] = 1.0
     traj = OptimalWashout.from_design(DT, design, "reduced").run(U)

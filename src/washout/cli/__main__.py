@@ -1,5 +1,7 @@
+"""``python -m washout.cli``: the same as the ``washout`` command."""
 import sys
 
 from . import main
 
-sys.exit(main())
+if __name__ == "__main__":
+    sys.exit(main())

@@ -2,9 +2,10 @@
 
     washout experiment [--out DIR] [--quick] [--seed S] [--workers K] [--platform NAME]
 
-JSBSim cruise and turn flights -> scaling and limiting -> LQR optimal washout -> a short
-genetic-algorithm tuning -> evaluation on those and on held-out flights -> DIR/report.md with
-the figures (the paper's Figs. 5, 7-12) and the before/after metrics table.
+JSBSim flights (cruise, turn and an elevator doublet to train on; turbulence, takeoff and
+landing held out) -> scaling and limiting -> LQR optimal washout -> a short genetic-algorithm
+tuning -> evaluation on all of them -> DIR/report.md with the figures (the paper's Figs. 5,
+7-12) and the before/after metrics table.
 """
 from __future__ import annotations
 
@@ -17,9 +18,10 @@ DEFAULT_OUT = "out/experiment"
 
 def register(sub) -> None:
     p = sub.add_parser("experiment", help="the paper's experiment end to end (flights, LQR OWF, GA tuning, report)",
-                       description="Fly the JSBSim cruise and turn scenarios, design the LQR optimal washout "
-                                   "filter, tune it with a genetic algorithm and write a report folder with the "
-                                   "figures and the before/after metrics.")
+                       description="Fly the JSBSim scenarios (train on cruise, turn and doublet; hold out "
+                                   "turbulence, takeoff and landing), design the LQR optimal washout filter, tune "
+                                   "it with a genetic algorithm and write a report folder with the figures and the "
+                                   "before/after metrics.")
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"report folder (default {DEFAULT_OUT})")
     p.add_argument("--quick", action="store_true", help="smoke-test size: 30 s flights, tiny population")
     p.add_argument("--seed", type=int, metavar="S", help="random seed of the genetic algorithm (default 1)")

@@ -196,15 +196,18 @@ class YawWeights(_Weights):
 #: their perception thresholds (q = 1 / threshold^2), platform states and inputs in units of the
 #: placeholder envelope; then each channel's multipliers were searched (Nelder-Mead) on the ten
 #: built-in scenarios for the lowest threshold-normalised perception error with every scenario
-#: inside 80 % of the envelope, and rounded to two significant figures; last, the pairs' rate
-#: shaping (gamma_w) and the sway acceleration weight were moved to where every entry reduces to
-#: the 5th-order form within 5 % at no cost in perception error.
+#: inside 80 % of the envelope, and rounded to two significant figures. Then, by hand: the pairs'
+#: rate shaping (gamma_w) and the sway acceleration weight moved to where every entry reduces to
+#: the 5th-order form within 5 %; the sway displacement weights raised 1000-fold (with q_w and
+#: gamma_f) and the yaw integral weight from 1.3e-5 to 1e-3, so that held inputs the scenarios do
+#: not contain (a sustained side force, a standard-rate turn held for minutes) stay inside the
+#: envelope too. Each change cost little perception error (docs/optimal.md).
 DEFAULT_SURGE_PITCH = dict(q_f=35.0, q_w=1100.0, r_int=0.04, r_pos=26.0, r_vel=2.0, r_tilt=57.0,
                            r_acc=0.29, r_rate=5.7, gamma_f=0.25, gamma_w=1.0)
-DEFAULT_SWAY_ROLL = dict(q_f=35.0, q_w=900.0, r_int=6.0e-4, r_pos=6.5e-4, r_vel=0.052, r_tilt=1.6,
-                         r_acc=0.5, r_rate=770.0, gamma_f=2.1, gamma_w=0.25)
+DEFAULT_SWAY_ROLL = dict(q_f=35.0, q_w=600.0, r_int=0.6, r_pos=0.65, r_vel=0.052, r_tilt=1.6,
+                         r_acc=0.5, r_rate=770.0, gamma_f=1.0, gamma_w=0.25)
 DEFAULT_HEAVE = dict(q_f=13.0, r_int=1.0, r_pos=10.0, r_vel=3.0, r_acc=0.028, gamma_f=0.5)
-DEFAULT_YAW = dict(q_w=490.0, r_int=1.3e-5, r_angle=0.56, r_rate=5.9, gamma_w=690.0)
+DEFAULT_YAW = dict(q_w=490.0, r_int=1.0e-3, r_angle=0.56, r_rate=5.9, gamma_w=690.0)
 
 _CHANNEL_TYPES = {"surge_pitch": PairWeights, "sway_roll": PairWeights,
                   "heave": HeaveWeights, "yaw": YawWeights}

@@ -138,11 +138,13 @@ def compare(scenarios, algorithms=("none", "classical", "optimal", "optimal-redu
     list of dict
         Per row: scenario, algorithm, perception (RMSE, correlation per axis), the
         threshold-normalised perception error, the paper's objective, platform usage (largest
-        |displacement| per DoF) and whether the envelope held.
+        |displacement| per DoF), whether the envelope held and the largest fraction of any
+        envelope limit (displacement, velocity or acceleration, any DoF) that was used.
     """
     from ..cueing import ClassicalWashout
     from ..cueing.optimal import OptimalWashout, design_owf
     from ..pipeline import run_chain
+    from ..platform.limits import default_limits
     from ..scenarios import make_trace
 
     design = design if design is not None else design_owf()
@@ -162,7 +164,13 @@ def compare(scenarios, algorithms=("none", "classical", "optimal", "optimal-redu
                 from ..errors import ConfigError
 
                 raise ConfigError(f"unknown algorithm '{alg}' for the comparison")
-            m = run_chain(tr, cue).metrics
+            res = run_chain(tr, cue)
+            m = res.metrics
+            lim = default_limits()
+            cab = res.achieved
+            frac = max(float(np.max(np.abs(cab.pose) / lim.half_range)),
+                       float(np.max(np.abs(cab.vel) / lim.vel_max)),
+                       float(np.max(np.abs(cab.acc) / lim.acc_max)))
             rows.append({
                 "scenario": name, "algorithm": alg,
                 "rmse": {a: v["rmse"] for a, v in m.perception.items()},
@@ -171,6 +179,7 @@ def compare(scenarios, algorithms=("none", "classical", "optimal", "optimal-redu
                 "objective": m.objective,
                 "usage": {d: v["max_abs"] for d, v in m.platform.items()},
                 "envelope_ok": m.envelope_ok,
+                "envelope_fraction": frac,
             })
     return rows
 
@@ -200,12 +209,35 @@ def comparison_markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def summary_markdown(rows: list[dict]) -> str:
+    """One line per scenario: perception error E of each algorithm, and the envelope use."""
+    algs = list(dict.fromkeys(r["algorithm"] for r in rows))
+    by = {(r["scenario"], r["algorithm"]): r for r in rows}
+    scen = list(dict.fromkeys(r["scenario"] for r in rows))
+    head = "| scenario | " + " | ".join(f"E {a}" for a in algs) + " | " + \
+        " | ".join(f"envelope used, {a}" for a in algs if a != "none") + " |"
+    out = [head, "|" + " --- |" * (1 + len(algs) + len([a for a in algs if a != "none"]))]
+    for sname in scen:
+        cells = [f"{by[(sname, a)]['perception_error']:.3f}" for a in algs]
+        use = [f"{100 * by[(sname, a)]['envelope_fraction']:.0f} %" + ("" if by[(sname, a)]["envelope_ok"] else " EXCEEDED")
+               for a in algs if a != "none"]
+        out.append(f"| {sname} | " + " | ".join(cells) + " | " + " | ".join(use) + " |")
+    return "\n".join(out)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """``python -m washout.report.owf [SCENARIO ...]``: print the comparison table (Markdown)."""
+    """``python -m washout.report.owf [--summary] [SCENARIO ...]``: print the comparison (Markdown).
+
+    Default scenarios: cruise, turn, doublet. ``--summary``: one line per scenario (perception
+    error of each algorithm and the share of the envelope used) instead of the full table.
+    """
     import sys
 
-    names = list(argv if argv is not None else sys.argv[1:]) or ["cruise", "turn", "doublet"]
-    print(comparison_markdown(compare(names)))
+    args = list(argv if argv is not None else sys.argv[1:])
+    summary = "--summary" in args
+    names = [a for a in args if a != "--summary"] or ["cruise", "turn", "doublet"]
+    rows = compare(names)
+    print(summary_markdown(rows) if summary else comparison_markdown(rows))
     return 0
 
 

@@ -3,7 +3,8 @@
 A candidate evaluation is thousands of small array operations; with one worker process per core,
 multi-threaded BLAS libraries in each worker would only compete for the same cores. The worker
 processes are therefore started with the thread-count variables set to 1 (they are read when a
-process loads numpy, so they must be in the environment before the worker starts).
+process loads numpy, so they must be in the environment before the worker starts; they take
+effect for spawned workers, while forked ones inherit the parent's libraries as they are).
 """
 from __future__ import annotations
 

@@ -124,6 +124,19 @@ class GeneLayout:
         Channels whose entries are genes (default all).
     bounds_factor : float
         b of the module docstring (positive).
+
+    Attributes
+    ----------
+    free : ndarray of int
+        Positions of the genes in the full coefficient vector.
+    lower, upper : ndarray
+        Gene bounds.
+    is_den : ndarray of bool
+        Which genes are denominator coefficients.
+    scale : ndarray
+        The numerator scale s of each gene (the magnitude of the denominator ones).
+    full_seed : ndarray
+        The seed's full coefficient vector.
     """
 
     seed: ReducedOWFCoefficients
@@ -140,6 +153,9 @@ class GeneLayout:
         if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) or b <= 0:
             raise ConfigError(f"bounds_factor must be a positive number, got {b!r}")
         object.__setattr__(self, "bounds_factor", float(b))
+        if not self.seed.is_stable():
+            raise ConfigError("the seed filter is not stable (a pole in the right half-plane): it cannot seed the "
+                              "tuning; check the LQR design weights")
         full = self.seed.to_vector()
         free, kind, scale, names = [], [], [], []
         pos = 0

@@ -191,8 +191,6 @@ def metrics_markdown(comparisons: list[Comparison], weights: Mapping | None = No
 def write_outputs(report_result: TuneResult, out: str | Path, comparisons: list[Comparison], *,
                   plots: bool = True, notice: Callable[[str], None] | None = None) -> tuple[TunedParams, list[Path]]:
     """Write params.json, history, the metrics table and the figures into ``out``."""
-    from ..io import write_columns
-
     say = notice or (lambda m: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

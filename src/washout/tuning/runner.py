@@ -37,6 +37,7 @@ from ..cueing.owf_reduce import CHANNELS, ReducedOWFCoefficients
 from ..errors import ConfigError
 from ..platform.limits import PlatformLimits, default_limits
 from .objective import TERMS, ObjectiveConfig
+from ._threads import single_threaded_children
 from .problem import (CandidateEvaluator, GeneLayout, TuningProblem, initial_population, install_worker,
                       prepare_scenario)
 
@@ -457,6 +458,22 @@ def make_algorithm(problem: TuningProblem, tc: TuneConfig):
 
 
 # ============================================================================ backends
+def _start_method():
+    """The multiprocessing context of the worker pool.
+
+    ``fork`` where it exists and this process runs no other thread (fast, nothing re-imported;
+    forking a process with threads can deadlock its children), otherwise ``spawn`` (workers
+    import the main module again: scripts must guard their entry point with
+    ``if __name__ == "__main__":``).
+    """
+    import multiprocessing as mp
+    import threading
+
+    if "fork" in mp.get_all_start_methods() and threading.active_count() == 1:
+        return mp.get_context("fork")
+    return mp.get_context("spawn")
+
+
 class _Backend:
     """Where populations are evaluated: this process, a process pool, or a Dask cluster."""
 
@@ -486,12 +503,8 @@ class _Backend:
             self.problem.attach(DaskParallelization(self.client), fut, n)
             self.description = f"on the Dask cluster at {self.dask} ({n} worker threads)"
         elif self.workers > 1:
-            import multiprocessing as mp
-
-            from ._threads import single_threaded_children
-
             with single_threaded_children():
-                self.pool = mp.get_context("spawn").Pool(self.workers, initializer=install_worker, initargs=(ev,))
+                self.pool = _start_method().Pool(self.workers, initializer=install_worker, initargs=(ev,))
             self.problem.attach(StarmapParallelization(self.pool.starmap), None, self.workers)
             self.description = f"in {self.workers} worker processes"
         else:
