@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 install: $(STAMP)
 
 run: $(STAMP)
-	$(BIN)/washout run --out $(OUT)/default
+	$(BIN)/washout experiment --platform irb7600 --out $(OUT)/default
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -n 2 tests
