@@ -122,6 +122,10 @@ class _Weights:
 class PairWeights(_Weights):
     """Weights of a translation/tilt pair (surge/pitch or sway/roll). SI units throughout.
 
+    The field defaults are the reference sheet's check case (unit weights, gamma 0.5); the
+    filter's documented defaults are those of :class:`OWFConfig` (:data:`DEFAULT_SURGE_PITCH`,
+    :data:`DEFAULT_SWAY_ROLL`).
+
     Attributes
     ----------
     q_f : float
@@ -155,7 +159,10 @@ class PairWeights(_Weights):
 
 @dataclass(frozen=True)
 class HeaveWeights(_Weights):
-    """Weights of the heave channel (see :class:`PairWeights` for the meaning and units)."""
+    """Weights of the heave channel (see :class:`PairWeights` for the meaning and units).
+
+    Field defaults: unit weights; the filter's defaults are :data:`DEFAULT_HEAVE`.
+    """
 
     q_f: float = 1.0
     r_int: float = 1.0
@@ -169,7 +176,7 @@ class HeaveWeights(_Weights):
 
 @dataclass(frozen=True)
 class YawWeights(_Weights):
-    """Weights of the yaw channel.
+    """Weights of the yaw channel (field defaults: unit weights; the filter's: :data:`DEFAULT_YAW`).
 
     Attributes
     ----------

@@ -313,7 +313,8 @@ class ReducedOWFCoefficients:
                 raise ConfigError(f"{where}: channel '{name}' must be a table")
             bad = set(cd) - {"inputs", "outputs", "W"}
             if bad:
-                raise ConfigError(f"{where}: channel '{name}': unknown key(s) {sorted(bad)}; allowed: inputs, outputs, W")
+                raise ConfigError(f"{where}: channel '{name}': unknown key(s) {sorted(bad)}; "
+                                  "allowed: inputs, outputs, W")
             ins, outs, _ = CHANNELS[name]
             if "inputs" in cd and list(cd["inputs"]) != list(ins):
                 raise ConfigError(f"{where}: channel '{name}' inputs must be {list(ins)}, got {cd['inputs']!r}")

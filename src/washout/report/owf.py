@@ -219,8 +219,11 @@ def summary_markdown(rows: list[dict]) -> str:
     out = [head, "|" + " --- |" * (1 + len(algs) + len([a for a in algs if a != "none"]))]
     for sname in scen:
         cells = [f"{by[(sname, a)]['perception_error']:.3f}" for a in algs]
-        use = [f"{100 * by[(sname, a)]['envelope_fraction']:.0f} %" + ("" if by[(sname, a)]["envelope_ok"] else " EXCEEDED")
-               for a in algs if a != "none"]
+        use = []
+        for a in algs:
+            if a != "none":
+                r = by[(sname, a)]
+                use.append(f"{100 * r['envelope_fraction']:.0f} %" + ("" if r["envelope_ok"] else " EXCEEDED"))
         out.append(f"| {sname} | " + " | ".join(cells) + " | " + " | ".join(use) + " |")
     return "\n".join(out)
 
