@@ -4,6 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT ?= out
+# The chain's batch runs are many thin matrix products; BLAS threads only add contention on a
+# small machine (1 thread ran the hour-long benchmark 1.5x faster here, docs/benchmarks.md).
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: run test bench install clean
 
