@@ -75,7 +75,7 @@ def main(hours: float = 1.0, stream_samples: int = 20000, baseline_samples: int 
         target, status = robot.inverse(pose)
         t1 = time.perf_counter()
         f = robot.safety_filter(dt)
-        q = f.run(target, status <= IK_OUT_OF_RANGE)
+        f.run(target, status <= IK_OUT_OF_RANGE)
         t2 = time.perf_counter()
         ik_s.append(t1 - t0)
         filt_s.append(t2 - t1)

@@ -203,7 +203,6 @@ def _open_sockets() -> list[str]:
     return out
 
 
-@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs /proc to list sockets")
 def test_737_opens_no_network_port():
     before = set(_open_sockets())
     probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)   # the detector sees sockets

@@ -42,3 +42,42 @@ def write_json(path: str | Path, obj) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(_json_safe(obj), indent=2) + "\n")
     return path
+
+
+def read_toml_table(path: str | Path, table: str, what: str) -> dict:
+    """Read a TOML file holding one ``[table]`` (or the same keys at top level).
+
+    Parameters
+    ----------
+    path : path
+        The file.
+    table : str
+        The table name ("optimal", "tune", ...); any other top-level table beside it is an error.
+    what : str
+        What the file is, for messages ("OWF weights file").
+
+    Raises
+    ------
+    ConfigError
+        Naming the file: missing, unreadable, not TOML, or with unknown tables.
+    """
+    import tomllib
+
+    from .errors import ConfigError
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{path}: not a readable TOML file ({exc})") from None
+    if table in data:
+        extra = set(data) - {table}
+        if extra:
+            raise ConfigError(f"{path}: unknown table(s) {sorted(extra)} beside [{table}]")
+        data = data[table]
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: [{table}] must be a table")
+    return data
+

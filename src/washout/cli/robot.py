@@ -137,8 +137,8 @@ def _fk(args) -> int:
         if not np.all(np.isfinite(lab)):
             raise ConfigError(f"no platform pose found for leg lengths {q.tolist()} m "
                               "(forward kinematics did not converge)")
-        from ..rotations import euler_to_matrix
         from ..platform.base import LAB_TO_BASE
+        from ..rotations import euler_to_matrix
 
         R = LAB_TO_BASE @ euler_to_matrix(lab[3:])
         ph = plat.head_neutral_base + LAB_TO_BASE @ lab[:3]
@@ -152,7 +152,6 @@ def _fk(args) -> int:
 
 def _ik(args) -> int:
     from ..rotations import euler_to_matrix, matrix_to_euler, quaternion_to_matrix
-    from ..platform.base import LAB_TO_BASE
 
     plat = _platform(args)
     pos = _finite("--position", args.position)

@@ -53,17 +53,6 @@ def make_cueing(name: str, dt: float, *, params: str | Path | dict | None = None
 def _load_table(params: str | Path | dict, table: str) -> dict:
     if isinstance(params, dict):
         return dict(params.get(table, params))
-    import tomllib
+    from ..io import read_toml_table
 
-    path = Path(params)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such parameter file") from None
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: not a readable TOML file ({exc})") from None
-    if table in data:
-        data = data[table]
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: [{table}] must be a table")
-    return data
+    return read_toml_table(Path(params), table, "parameter file")

@@ -312,20 +312,10 @@ class OWFConfig:
 
 def load_config(path: str | Path, base: OWFConfig | None = None) -> OWFConfig:
     """Read OWF weights from a TOML file (an ``[optimal]`` table, or the keys at top level)."""
-    import tomllib
+    from ..io import read_toml_table
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such OWF weights file") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: not a readable TOML file ({exc})") from None
-    if "optimal" in data:
-        extra = set(data) - {"optimal"}
-        if extra:
-            raise ConfigError(f"{path}: unknown table(s) {sorted(extra)} beside [optimal]")
-        data = data["optimal"]
+    data = read_toml_table(path, "optimal", "OWF weights file")
     try:
         return OWFConfig.from_dict(data, base)
     except ConfigError as exc:

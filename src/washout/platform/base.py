@@ -664,3 +664,19 @@ def parse_overrides(ov: dict, owner: str, vectors: dict[str, str], acc_field: st
         kw["__acc_scale__"] = sc
     return kw
 
+
+def apply_overrides(model, ov: dict, owner: str, vectors: dict[str, str]):
+    """A copy of a frozen platform model with validated overrides applied (``acc_scale``
+    multiplies its ``acc``); the model itself when there is nothing to change."""
+    from dataclasses import replace
+
+    kw = parse_overrides(ov, owner, vectors)
+    sc = kw.pop("__acc_scale__", None)
+    if sc is not None:
+        kw["acc"] = kw.get("acc", model.acc) * sc
+    if not kw:
+        return model
+    out = replace(model, **kw)
+    out._validate()
+    return out
+

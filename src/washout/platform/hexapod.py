@@ -19,15 +19,14 @@ the head frame (x forward, y right, z down) is the platform frame turned 180 deg
 """
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..rotations import euler_to_matrix, matrix_to_euler
-from .base import (parse_overrides, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE, LAB_TO_BASE,
+from .base import (apply_overrides, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE, LAB_TO_BASE,
                    ActuatorLimits, ChainPlatform, check_keys, load_model_file, model_number,
                    model_vector, packaged_model)
 from .limits import PlatformLimits
@@ -114,15 +113,7 @@ class HexapodModel:
 
     def with_overrides(self, **ov) -> HexapodModel:
         """Replace ``acc_max`` (6, m/s^2), ``acc_scale`` or ``margin`` (6, m)."""
-        kw = parse_overrides(ov, "hexapod", {"acc_max": "acc", "margin": "margin"})
-        sc = kw.pop("__acc_scale__", None)
-        if sc is not None:
-            kw["acc"] = kw.get("acc", self.acc) * sc
-        if not kw:
-            return self
-        out = replace(self, **kw)
-        out._validate()
-        return out
+        return apply_overrides(self, ov, "hexapod", {"acc_max": "acc", "margin": "margin"})
 
     def _validate(self) -> None:
         ActuatorLimits(LEG_NAMES, self.leg_min, self.leg_max, self.speed, self.acc, self.margin, "m")

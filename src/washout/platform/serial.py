@@ -23,14 +23,14 @@ the batch and the streaming path share one implementation.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..units import DEG
-from .base import (parse_overrides, ARRAY_OPS, INF, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE,
+from .base import (apply_overrides, ARRAY_OPS, INF, IK_NONFINITE, IK_OK, IK_OUT_OF_RANGE, IK_UNREACHABLE,
                    LAB_TO_BASE, SCALAR_OPS, TWO_PI, ActuatorLimits, ChainPlatform, base_to_lab_pose,
                    check_keys, load_model_file, model_number, model_vector, packaged_model)
 from .limits import PlatformLimits
@@ -489,15 +489,7 @@ class RobotModel:
     def with_overrides(self, **ov) -> RobotModel:
         """Replace configurable values: ``acc_max`` (6, rad/s^2), ``acc_scale`` (factor on the
         accelerations), ``margin`` (6, rad), ``neutral`` (6, rad). Unknown keys: ConfigError."""
-        kw = parse_overrides(ov, "robot", {"acc_max": "acc", "margin": "margin", "neutral": "neutral"})
-        sc = kw.pop("__acc_scale__", None)
-        if sc is not None:
-            kw["acc"] = kw.get("acc", self.acc) * sc
-        if not kw:
-            return self
-        out = replace(self, **kw)
-        out._validate()
-        return out
+        return apply_overrides(self, ov, "robot", {"acc_max": "acc", "margin": "margin", "neutral": "neutral"})
 
     def _validate(self) -> None:
         if np.any(self.cabin_min >= self.cabin_max):

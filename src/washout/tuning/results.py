@@ -227,7 +227,6 @@ def write_outputs(report_result: TuneResult, out: str | Path, comparisons: list[
     if res.front_F is not None:
         pdir = out / "pareto"
         pdir.mkdir(exist_ok=True)
-        chosen = int(np.argmin(res.front_F.sum(axis=1)))
         with open(pdir / "front.csv", "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["index", "perception_error", "platform_usage", "objective", "params"])

@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -278,18 +277,10 @@ def _thaw(v):
 
 def load_config(path: str | Path) -> TuneConfig:
     """Read a tuning configuration from TOML (a ``[tune]`` table, or the keys at top level)."""
+    from ..io import read_toml_table
+
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such tuning configuration file") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: not a readable TOML file ({exc})") from None
-    if "tune" in data:
-        extra = set(data) - {"tune"}
-        if extra:
-            raise ConfigError(f"{path}: unknown table(s) {sorted(extra)} beside [tune]")
-        data = data["tune"]
+    data = read_toml_table(path, "tune", "tuning configuration file")
     try:
         return TuneConfig.from_dict(data)
     except ConfigError as exc:
