@@ -89,3 +89,17 @@ def test_envelope_violation_detected():
 def test_scenarios_listed():
     names = [i.name for i in available()]
     assert set(SYNTH) <= set(names)
+
+
+def test_streaming_survives_corrupt_samples():
+    tr = make_trace("pitch_doublet", duration=5.0)
+    p = Pipeline(tr.dt)
+    outs = []
+    for k, (f, w) in enumerate(zip(tr.f, tr.w)):
+        if k % 50 == 7:
+            f = np.array([np.nan, np.inf, 0.0])
+        outs.append(p.step(f, w))
+    assert p.nonfinite_inputs == len(range(7, tr.n, 50))
+    for o in outs:
+        assert np.all(np.isfinite(o.cabin.pose)) and np.all(np.isfinite(o.sensed_aircraft))
+        assert np.all(np.isfinite(o.sensed_sim))

@@ -111,6 +111,12 @@ class Pipeline:
         self._first = True
         self._prev_pose = None
         self._prev_vel = None
+        self._last_input = np.concatenate([[0.0, 0.0, -self.cueing_g], np.zeros(3)])
+        self.nonfinite_inputs = 0
+
+    @property
+    def cueing_g(self) -> float:
+        return float(getattr(getattr(self.cueing, "config", None), "g", 9.81))
 
     # ------------------------------------------------------------------ batch
     def run(self, trace: Trace) -> ChainResult:
@@ -141,11 +147,21 @@ class Pipeline:
         self._first = True
         self._prev_pose = None
         self._prev_vel = None
+        self._last_input = np.concatenate([[0.0, 0.0, -self.cueing_g], np.zeros(3)])
+        self.nonfinite_inputs = 0
 
     def step(self, f: np.ndarray, w: np.ndarray) -> StepOutput:
-        """One sample: aircraft specific force f (3,) m/s^2 and rates w (3,) rad/s."""
-        f = np.asarray(f, float)
-        w = np.asarray(w, float)
+        """One sample: aircraft specific force f (3,) m/s^2 and rates w (3,) rad/s.
+
+        A sample with a non-finite value (a corrupt live packet) is replaced by the last good
+        one and counted in ``nonfinite_inputs``, so no NaN enters a filter state.
+        """
+        x = np.concatenate([np.asarray(f, float).reshape(3), np.asarray(w, float).reshape(3)])
+        if not np.all(np.isfinite(x)):
+            self.nonfinite_inputs += 1
+            x = self._last_input
+        self._last_input = x
+        f, w = x[:3], x[3:]
         u = self.scaling(cueing_input(f[None, :], w[None, :]))[0]
         cs = self.cueing.step(u)
         actuators = None
