@@ -44,7 +44,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..motion import DOF_NAMES, CabinTrajectory
-from .limits import PlatformLimits
+from .limits import PlatformLimits, finite_vector
 
 TWO_PI = 2.0 * math.pi
 NAN = float("nan")
@@ -180,13 +180,7 @@ def base_to_lab_pose(ops, h0, R, p):
 
 # --------------------------------------------------------------------------- limits and results
 def _vec(name: str, v, n: int = 6) -> np.ndarray:
-    a = np.array(v, dtype=float).reshape(-1)
-    if a.size != n:
-        raise ConfigError(f"'{name}' needs {n} values, got {a.size}")
-    if not np.all(np.isfinite(a)):
-        raise ConfigError(f"'{name}' has a non-finite value: {a.tolist()}")
-    a.setflags(write=False)
-    return a
+    return finite_vector(name, v, n, what="actuator limits")
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,14 +15,20 @@ from ..motion import DOF_NAMES, CabinTrajectory
 from ..units import DEG
 
 
-def _vec6(name: str, v) -> np.ndarray:
+def finite_vector(name: str, v, n: int = 6, what: str = "platform limits") -> np.ndarray:
+    """A read-only float vector of ``n`` finite values, or a ConfigError naming ``name``."""
     a = np.array(v, dtype=float).reshape(-1)
-    if a.size != 6:
-        raise ConfigError(f"platform limits '{name}' needs 6 values ({', '.join(DOF_NAMES)}), got {a.size}")
+    if a.size != n:
+        extra = f" ({', '.join(DOF_NAMES)})" if n == 6 and what == "platform limits" else ""
+        raise ConfigError(f"{what} '{name}' needs {n} values{extra}, got {a.size}")
     if not np.all(np.isfinite(a)):
-        raise ConfigError(f"platform limits '{name}' has a non-finite value: {a.tolist()}")
+        raise ConfigError(f"{what} '{name}' has a non-finite value: {a.tolist()}")
     a.setflags(write=False)
     return a
+
+
+def _vec6(name: str, v) -> np.ndarray:
+    return finite_vector(name, v)
 
 
 @dataclass(frozen=True, eq=False)
