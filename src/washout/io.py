@@ -44,6 +44,29 @@ def write_json(path: str | Path, obj) -> Path:
     return path
 
 
+def read_user_text(path: str | Path, error: type[Exception], missing: str = "no such file",
+                   encoding: str = "utf-8-sig") -> str:
+    """The text of a user's file, or ``error`` with a one-line message naming the file.
+
+    Parameters
+    ----------
+    path : path
+    error : exception class
+        The :mod:`washout.errors` class to raise (TraceError, ConfigError, ...).
+    missing : str
+        Message for a file that does not exist ("no such scenario file").
+    encoding : str
+        Text encoding (the default drops a byte-order mark).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{path}: {missing}")
+    try:
+        return path.read_text(encoding=encoding)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot be read ({exc})") from None
+
+
 def read_toml_table(path: str | Path, table: str, what: str) -> dict:
     """Read a TOML file holding one ``[table]`` (or the same keys at top level).
 
@@ -66,11 +89,10 @@ def read_toml_table(path: str | Path, table: str, what: str) -> dict:
     from .errors import ConfigError
 
     path = Path(path)
+    text = read_user_text(path, ConfigError, f"no such {what}")
     try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such {what}") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not a readable TOML file ({exc})") from None
     if table in data:
         extra = set(data) - {table}

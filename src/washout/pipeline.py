@@ -133,10 +133,17 @@ class Pipeline:
             prun = self.platform.drive(t, cabin.pose)
             achieved = CabinTrajectory.from_poses(t, prun.achieved_pose, causal=True)
         f_sim, w_sim = simulator_motion(achieved)
-        sensed_ac = self.vestibular.sense(trace.f, trace.w, self.dt)
-        sensed_sim = self.vestibular.sense(f_sim, w_sim, self.dt)
+        sensed_ac = self._sense(self._ves_ac, trace.f, trace.w)
+        sensed_sim = self._sense(self._ves_sim, f_sim, w_sim)
         metrics = evaluate(t, sensed_ac, sensed_sim, achieved, self.limits, self.vestibular)
         return ChainResult(trace, u, cabin, achieved, prun, f_sim, w_sim, sensed_ac, sensed_sim, metrics)
+
+    @staticmethod
+    def _sense(stage, f, w) -> np.ndarray:
+        """Batch vestibular run on the pipeline's own discretised stage, settled on the first
+        sample (as :meth:`VestibularModel.sense`); the stage's streaming state is untouched."""
+        U = np.hstack([f, w])
+        return stage.run(U, stage.steady_state(U[0]))[0]
 
     # ------------------------------------------------------------------ streaming
     def reset(self) -> None:

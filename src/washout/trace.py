@@ -210,13 +210,10 @@ def read_csv(path: str | Path, rate_hz: float | None = None,
     TraceError
         Naming the file, the line and the column of the first problem found.
     """
+    from .io import read_user_text
+
     path = Path(path)
-    if not path.is_file():
-        raise TraceError(f"{path}: no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraceError(f"{path}: cannot be read ({exc})") from None
+    text = read_user_text(path, TraceError)
     lines = [ln for ln in text.splitlines()]
     rows = list(csv.reader(lines))
     # drop fully blank lines but remember line numbers (1-based, header = line 1)

@@ -139,13 +139,10 @@ def load_limits(path) -> PlatformLimits:
     import tomllib
     from pathlib import Path
 
+    from ..io import read_user_text
+
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: no such limits file") from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    text = read_user_text(path, ConfigError, "no such limits file")
     try:
         data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
     except (json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:

@@ -32,6 +32,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ScenarioError
+from ..io import read_user_text
 from ..trace import Trace
 from ..units import DEG, FT, KT, to_si, units_of
 
@@ -492,13 +493,7 @@ def load_spec(path: str | Path, text: str | None = None) -> ScenarioSpec:
     """
     src = str(path)
     if text is None:
-        p = Path(path)
-        if not p.is_file():
-            raise ScenarioError(f"{src}: no such scenario file")
-        try:
-            text = p.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{src}: cannot be read ({exc})") from None
+        text = read_user_text(path, ScenarioError, "no such scenario file", encoding="utf-8")
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -24,6 +24,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ConfigError, TraceError
+from ..io import read_user_text
 from ..trace import JITTER_TOLERANCE, Trace, _resample
 from ..units import DEG, dimension, to_si, units_of
 
@@ -160,12 +161,10 @@ def load_mapping(path_or_name: str | Path) -> LogMapping:
     shipped = mappings()
     p = shipped.get(str(path_or_name), Path(path_or_name))
     src = str(p)
-    if not p.is_file():
-        raise ConfigError(f"{src}: no such mapping file (shipped mappings: {', '.join(shipped)})")
+    text = read_user_text(p, ConfigError, f"no such mapping file (shipped mappings: {', '.join(shipped)})",
+                          encoding="utf-8")
     try:
-        doc = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{src}: cannot be read ({exc})") from None
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{src}: not valid TOML ({exc})") from None
     for key in doc:
@@ -253,12 +252,7 @@ def import_log(path: str | Path, mapping: LogMapping | str | Path, rate_hz: floa
     """
     m = mapping if isinstance(mapping, LogMapping) else load_mapping(mapping)
     path = Path(path)
-    if not path.is_file():
-        raise TraceError(f"{path}: no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TraceError(f"{path}: cannot be read ({exc})") from None
+    text = read_user_text(path, TraceError)
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
              if ln.strip() and not (m.comment and ln.lstrip().startswith(m.comment))]
     if not lines:
