@@ -13,6 +13,8 @@ Usage::
     python -m bench.bench_mpc --compare-cueing --platforms irb7600 --tuned irb7600=DIR/params.json
                                                    # MPC vs classical, optimal, tuned (docs/mpc.md)
     python -m bench.bench_mpc --rate-hz 50 --horizon 2 --solver osqp
+    python -m bench.bench_mpc --worker-steps 60 --platform irb7600
+                                                   # step() with the solver thread, 250 Hz, paced
 """
 
 from __future__ import annotations
@@ -179,6 +181,10 @@ MPC_VARIANTS = {
     "mpc": None,
     "mpc-preview": {"preview": True},
     "mpc-nojoint": {"joint_constraints": False},
+    # the follow weights (docs/mpc.md): 0 is the MPC on its own (the defaults before them)
+    "mpc-follow0": {"w_follow": [0.0] * 6, "w_follow_vel": [0.0] * 6},
+    "mpc-follow30": {"w_follow": [30.0] * 6, "w_follow_vel": [30.0] * 6},
+    "mpc-follow300": {"w_follow": [300.0] * 6, "w_follow_vel": [300.0] * 6},
     # the defaults before the reference gain, the rate weights and the joint constraints
     "mpc-r2": {
         "reference_gain": [1, 1, 1, 1, 1, 1],
@@ -192,7 +198,7 @@ MPC_VARIANTS = {
 def compare_cueing(
     flights=("takeoff", "landing", "turbulence"),
     platforms=(None, "irb7600"),
-    algorithms=("classical", "optimal", "tuned", "mpc", "mpc-preview", "mpc-nojoint", "mpc-r2"),
+    algorithms=("classical", "optimal", "tuned", "mpc", "mpc-preview", "mpc-nojoint", "mpc-follow0"),
     tuned: dict | None = None,
 ) -> None:
     """MPC against classical, optimal and tuned on library flights, through no platform and a
@@ -202,7 +208,9 @@ def compare_cueing(
     Classical and optimal run the platform's design (what ``washout run --platform NAME`` runs
     with no ``--params``), the unsized defaults through no platform.
     ``tuned``: platform name (or 'none') -> a ``washout tune`` params.json; the tuned rows are
-    left out where there is none."""
+    left out where there is none. Flights are library scenario names, ``NAME@SEED`` for another
+    seed. ``below-opt``: the MPC's axes whose correlation is more than 0.05 below the optimal
+    filter's on that flight (the issue's goal; needs ``optimal`` among the algorithms)."""
     from washout.cueing import make_cueing
     from washout.cueing.platform_design import resolve_params
     from washout.perception.vestibular import AXES
@@ -211,15 +219,20 @@ def compare_cueing(
     from washout.scenarios import make_trace
 
     print(f"   machine: {machine()}")
-    traces = {name: make_trace(name) for name in flights}
+    def trace(spec):
+        name, sep, seed = spec.rpartition("@")
+        return make_trace(name, seed=int(seed)) if sep and seed.isdigit() else make_trace(spec)
+
+    traces = {name: trace(name) for name in flights}
     print(
         "   flight      platform  algorithm     E_sum   "
         + "  ".join(f"r_{a:<4}" for a in AXES)
-        + "   envelope  safety-limited  fallbacks  wall s"
+        + "   envelope  safety-limited  fallbacks  below-opt  wall s"
     )
     for pname in platforms:
         plat = get_platform(pname) if pname else None
         for name, tr in traces.items():
+            opt_corr = None
             for alg in algorithms:
                 if alg == "tuned":
                     params = (tuned or {}).get(pname or "none")
@@ -234,6 +247,14 @@ def compare_cueing(
                 wall = time.perf_counter() - t0
                 m = res.metrics
                 E = sum(m.perception[a]["rmse"] / m.perception[a]["threshold"] for a in AXES)
+                corr = {a: m.perception[a]["correlation"] for a in AXES}
+                if alg == "optimal":
+                    opt_corr = corr
+                below = "-"
+                if alg.startswith("mpc") and opt_corr is not None:
+                    below = str(
+                        sum(1 for a in AXES if opt_corr[a] == opt_corr[a] and corr[a] < opt_corr[a] - 0.05)
+                    )
                 cor = "  ".join(
                     f"{m.perception[a]['correlation']:+.2f}"
                     if m.perception[a]["correlation"] == m.perception[a]["correlation"]
@@ -244,9 +265,44 @@ def compare_cueing(
                 fb = cue.stats.fallbacks if alg.startswith("mpc") else "-"
                 print(
                     f"   {name:11s} {pname or 'none':9s} {alg:12s} {E:7.3f}   {cor}   {str(m.envelope_ok):8s}"
-                    f"  {lim:>14s}  {fb!s:>9s}  {wall:6.1f}",
+                    f"  {lim:>14s}  {fb!s:>9s}  {below:>9s}  {wall:6.1f}",
                     flush=True,
                 )
+
+
+def worker_steps(seconds: float, platform=None) -> None:
+    """``step()`` time with the solver on its worker thread (as ``washout live`` runs it): the
+    library turbulence flight at 250 Hz, paced to real time, the default MPC and, in the same
+    run, the MPC on its own (zero follow weights) as the baseline."""
+    from washout.cueing import make_cueing
+    from washout.pipeline import Pipeline
+    from washout.scenarios import make_trace
+
+    tr = make_trace("turbulence", rate_hz=250.0)
+    U = Pipeline(tr.dt, make_cueing("optimal", tr.dt, None)).run(tr).u_scaled
+    U = U[: int(round(seconds / tr.dt))]
+    print(f"   machine: {machine()}")
+    print(f"   {len(U)} samples at 250 Hz, paced; platform {getattr(platform, 'name', 'none')}")
+    res = {}
+    for name, params in (("default", None), ("follow0", {"w_follow": [0.0] * 6, "w_follow_vel": [0.0] * 6})):
+        m = make_cueing("mpc", tr.dt, params, platform=platform)
+        ts = np.empty(len(U))
+        with m:
+            m.start_worker()
+            for k, u in enumerate(U):
+                t0 = time.perf_counter()
+                m.step(u)
+                ts[k] = time.perf_counter() - t0
+                left = tr.dt - (time.perf_counter() - t0)
+                if left > 0:
+                    time.sleep(left)
+        t = ts[250:] * 1e6
+        res[name] = np.percentile(t, 50)
+        print(
+            f"   {name:8s} step p50 {np.percentile(t, 50):6.0f} us  p99 {np.percentile(t, 99):6.0f} us  "
+            f"max {t.max():7.0f} us   late {m.stats.failures['late']}  fallbacks {m.stats.fallbacks}"
+        )
+    print(f"   ratio (p50): {res['default'] / res['follow0']:.2f}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -262,6 +318,13 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument("--compare-solvers", action="store_true", help="compare the QP back-ends (default 300 s)")
     ap.add_argument(
+        "--worker-steps",
+        type=float,
+        default=None,
+        metavar="S",
+        help="step() time with the worker thread over S seconds at 250 Hz (default MPC vs follow0)",
+    )
+    ap.add_argument(
         "--compare-cueing",
         action="store_true",
         help="MPC vs classical and optimal on takeoff, landing, turbulence; no platform and IRB 7600",
@@ -271,6 +334,12 @@ def main(argv: list[str] | None = None) -> None:
     )
     ap.add_argument(
         "--flights", default="takeoff,landing,turbulence", help="with --compare-cueing: library flights"
+    )
+    ap.add_argument(
+        "--algorithms",
+        default="classical,optimal,tuned,mpc,mpc-preview,mpc-nojoint,mpc-follow0",
+        help="with --compare-cueing: classical, optimal, tuned, mpc and the variants "
+        + ", ".join(k for k in MPC_VARIANTS if k != "mpc"),
     )
     ap.add_argument(
         "--tuned",
@@ -293,6 +362,7 @@ def main(argv: list[str] | None = None) -> None:
         compare_cueing(
             flights=tuple(args.flights.split(",")),
             platforms=tuple(None if p == "none" else p for p in args.platforms.split(",")),
+            algorithms=tuple(args.algorithms.split(",")),
             tuned=tuned,
         )
         return
@@ -305,6 +375,9 @@ def main(argv: list[str] | None = None) -> None:
         from washout.platform import get_platform
 
         plat = get_platform(args.platform)
+    if args.worker_steps is not None:
+        worker_steps(args.worker_steps, plat)
+        return
     report(flight(args.duration), cfg, plat)
 
 

@@ -1205,6 +1205,14 @@ class OptimalWashout:
         y = self._S @ self._lin.step(u.reshape(6)[self._in])
         return CabinState(y[:6], y[6:12], y[12:])
 
+    def predict(self, U: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
+        """The filter's output over the inputs U (n, 6) from ``state`` (default: its current
+        state), without advancing it: (n, 18) pose, vel, acc per sample. It only reads the
+        filter, so another thread may call it while the filter runs (the MPC's worker does)."""
+        U = np.asarray(U, float).reshape(-1, 6)
+        Y, _ = self._lin.run(U[:, self._in], x0=self._lin.state if state is None else state)
+        return Y @ self._ST
+
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace: U (n, 6) scaled cueing input -> CabinTrajectory (the state is advanced).
 

@@ -9,6 +9,8 @@ periods):
     minimise  sum_k  sum_axes w_sensed (e_k / threshold)^2                    sensed error
                    + w_pos (p_k / half range)^2 + w_vel (v_k / v_max)^2        washout to neutral
                    + w_acc (a_k / a_max)^2 + w_jerk (Delta a_k / a_max)^2      small, smooth inputs
+                   + w_follow ((p_k - p_owf,k) / half range)^2
+                   + w_follow_vel ((v_k - v_owf,k) / v_max)^2                 near the optimal filter
               + w_terminal (the position and velocity terms again at k = N)
     subject to  the prediction model (cabin double integrators per DoF, the tilt's gravity in
                 the otolith input, the simulator pilot's otolith and canals);
@@ -21,7 +23,17 @@ periods):
                 the aircraft's own rotation stays below the canal threshold (3 deg/s), and with
                 no aircraft rotation |rate| <= 3 deg/s.
 
-e_k is the simulator pilot's sensed motion less the aircraft pilot's (the reference). The
+e_k is the simulator pilot's sensed motion less the aircraft pilot's (the reference);
+p_owf,k, v_owf,k the motion the optimal washout filter run beside the MPC is predicted to make
+(from its state, under the same input continuation as the reference). The follow terms (default
+100 on every DoF, chosen on the training flights: docs/mpc.md) keep the MPC near the filter's
+rate cues and tilt coordination, which threshold-weighted error alone gives away, and let it
+depart from them where that lowers the sensed error, with the constraints the filter does not
+have. Following, each loop sample of a fresh plan also takes the filter's own departure from
+its foreseen mean acceleration over the MPC period (the plan holds one acceleration per period;
+this carries the filter's shape within the period and what it did not foresee, such as a step
+between MPC samples), capped per DoF at the margin's share of the acceleration bound and of
+the speed change one period allows, so that the constraints still hold. The
 reference over the horizon comes from the aircraft pilot's vestibular state and the scaled
 cueing input: held from the current sample (``reference = "hold"``, the default), decaying
 (``"decay"``, time constant ``decay_tau``), or with ``preview = true`` (offline only; CLI
@@ -109,7 +121,17 @@ from .solvers import SOLVERS
 
 __all__ = ["MPCConfig", "MpcCueing", "MpcStats", "MpcState", "make_mpc", "load_config", "with_preview"]
 
-_VEC6 = ("w_sensed", "w_pos", "w_vel", "w_acc", "w_jerk", "w_int", "reference_gain")
+_VEC6 = (
+    "w_sensed",
+    "w_pos",
+    "w_vel",
+    "w_acc",
+    "w_jerk",
+    "w_int",
+    "w_follow",
+    "w_follow_vel",
+    "reference_gain",
+)
 
 
 @dataclass(frozen=True)
@@ -150,6 +172,13 @@ class MPCConfig:
         washout that leaves no steady offset under a sustained input (as the optimal washout
         filter's integral states). Zero (default for roll and pitch, whose sustained tilt is the
         cue) leaves the DoF without an integral state.
+    w_follow, w_follow_vel : 6 floats each
+        Weights per DoF of the cabin's position and velocity deviation from the motion the
+        optimal washout filter run beside the MPC is predicted to make over the horizon (from
+        its state and the same input continuation as the reference), in units of the half range
+        and v_max. Zero leaves the MPC on its own; positive values keep the MPC near the filter's
+        cues (its rate cues and tilt coordination) and let it depart where that lowers the
+        sensed error, with the constraints the filter does not have (docs/mpc.md).
     w_terminal : float
         Extra weight of the position and velocity terms at the end of the horizon (washout).
     tilt_rate_limit : float
@@ -205,6 +234,8 @@ class MPCConfig:
     w_acc: tuple = (1e-3, 1e-3, 1e-3, 1e-3, 1e-3, 1e-3)
     w_jerk: tuple = (1e-2, 1e-2, 1e-2, 1e-2, 1e-2, 1e-2)
     w_int: tuple = (0.05, 0.05, 0.05, 0.0, 0.0, 0.0)
+    w_follow: tuple = (100.0, 100.0, 100.0, 100.0, 100.0, 100.0)
+    w_follow_vel: tuple = (100.0, 100.0, 100.0, 100.0, 100.0, 100.0)
     w_terminal: float = 10.0
     reference_gain: tuple = (2.0, 2.0, 1.5, 1.0, 1.0, 1.0)
     tilt_rate_limit: float = 3.0 * DEG
@@ -406,6 +437,10 @@ class MpcState:
         (pose, vel, acc (nsub, 6), next channel states) of the current period.
     owf : ndarray
         State of the optimal washout filter run beside the MPC.
+    innovation : tuple or None
+        With ``w_follow``, during a period: (the filter's foreseen mean acceleration (6,), the
+        innovation's cap per DoF (6,; zero where the period's motion is not a fresh plan), the
+        state correction the innovation has made so far, all channels' states in order).
     """
 
     channels: tuple
@@ -413,6 +448,7 @@ class MpcState:
     sub: int
     interval: Any
     owf: np.ndarray
+    innovation: Any = None
 
 
 _OWF_DESIGN = None
@@ -440,6 +476,12 @@ class MpcCueing:
         The envelope of the constraints (default: the placeholder ``default_limits()``).
     platform : Platform, optional
         For ``joint_constraints``: its inverse kinematics and actuator limits.
+    owf : OptimalWashout, optional
+        The optimal washout filter run beside the MPC (the fallback, and the motion that
+        ``w_follow`` follows); default: the default design. :func:`make_mpc` passes the design
+        sized for the platform.
+    owf_source : str
+        Which filter that is, in words (``params()["optimal_filter"]``).
 
     Examples
     --------
@@ -455,6 +497,8 @@ class MpcCueing:
         config: MPCConfig | None = None,
         limits: PlatformLimits | None = None,
         platform: Any = None,
+        owf: Any = None,
+        owf_source: str = "the default design",
     ):
         if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise ConfigError(f"sample interval must be positive, got {dt!r}")
@@ -483,7 +527,39 @@ class MpcCueing:
                 V[list(ch.model.dofs)] = ch.vel_max
                 A[list(ch.model.dofs)] = ch.acc_max
             self._joints = JointLimiter(platform, V, A, cfg.joint_margin)
-        self._owf = _fallback_filter(self.dt)
+        if owf is not None and getattr(owf, "dt", self.dt) != self.dt:
+            raise ConfigError(f"mpc: the optimal washout filter runs at dt {owf.dt}, the MPC at {self.dt}")
+        self._owf = owf if owf is not None else _fallback_filter(self.dt)
+        self._owf0 = self._owf
+        self.owf_source = owf_source if owf is not None else "the default design"
+        self._follows = any(ch.follows for ch in self.channels)
+        # cap per DoF of the filter's own acceleration within an MPC period (the innovation,
+        # below): small enough that the shrunk envelope's margins (acceleration, the speed
+        # change over one period, the tilt-rate bound) still hold
+        cap = np.zeros(6)
+        m = cfg.margin
+        for ch in self.channels:
+            for j, d in enumerate(ch.model.dofs):
+                c = min(ch.acc_max[j] / (1.0 - m), ch.vel_true[j] / self.Ts)
+                if j in ch.rot_pair:
+                    c = min(c, cfg.tilt_rate_limit / self.Ts)
+                cap[d] = m * c
+        self._cap = cap
+        self._inno: Any = None
+        # the innovation's state correction of all channels in one vector: its one-sample map and
+        # where each DoF's position and velocity lie in it
+        self._dx_slices, off = [], 0
+        pos_i, vel_i = np.zeros(6, int), np.zeros(6, int)
+        for ch in self.channels:
+            self._dx_slices.append(slice(off, off + ch.model.nx))
+            for j, d in enumerate(ch.model.dofs):
+                pos_i[d], vel_i[d] = off + 2 * j, off + 2 * j + 1
+            off += ch.model.nx
+        self._dx_A = linalg.block_diag(*[ch.model.Ad_dt for ch in self.channels])
+        self._dx_B = np.zeros((off, 6))
+        for ch, sl in zip(self.channels, self._dx_slices):
+            self._dx_B[sl][:, list(ch.model.dofs)] = ch.model.Bd_dt
+        self._dx_pos, self._dx_vel = pos_i, vel_i
         self.stats = MpcStats()
         self._worker: _Worker | None = None
         self._interval: Any = None
@@ -538,19 +614,24 @@ class MpcCueing:
             self._owf.reset()
         else:
             u0 = self._check_u(u0)
+            self._owf.reset(u0)
             self._xa = np.linalg.lstsq(np.eye(self._Aa.shape[0]) - self._Aa, self._Ba @ u0, rcond=None)[0]
             Uint, Uin = self._reference_inputs(u0, None, settle=True)
-            for ch, sl in zip(self.channels, self._xa_slices):
+            follow = self._follow_targets(u0, None, settle=True)
+            for i, (ch, sl) in enumerate(zip(self.channels, self._xa_slices)):
                 cols = list(ch.model.ref_inputs)
                 R = ch.reference(self._xa[sl], Uint[:, cols], Uin[:, cols])
-                ch.settle(u0 * self._g_ref, R, self.config, self.vestibular.thresholds, self.config.g)
-            try:
-                self._owf.reset(u0)
-            except TypeError:
-                self._owf.reset()
-                self._owf = self._owf.with_state(self._owf._lin.steady_state(u0[self._owf._in]))
+                ch.settle(
+                    u0 * self._g_ref,
+                    R,
+                    self.config,
+                    self.vestibular.thresholds,
+                    self.config.g,
+                    None if follow is None else follow[i],
+                )
         self._sub = 0
         self._period = 0
+        self._inno = None
         self._last_u = None
         self._u0 = None if u0 is None else u0.copy()
         self._interval = None
@@ -575,11 +656,22 @@ class MpcCueing:
         if self._interval is not None:
             pose, vel, acc, xs = self._interval
             iv = (pose.copy(), vel.copy(), acc.copy(), tuple(x.copy() for x in xs))
-        return MpcState(chans, self._xa.copy(), self._sub, iv, self._owf.state)
+        inno = None
+        if self._inno is not None:
+            mean, caps, dx = self._inno
+            inno = (mean.copy(), caps.copy(), dx.copy())
+        return MpcState(chans, self._xa.copy(), self._sub, iv, self._owf.state, inno)
 
     def with_state(self, state: MpcState) -> MpcCueing:
         """A new MPC (own solvers and statistics) resumed from ``state``."""
-        new = MpcCueing(self.dt, self.config, self.limits, self.platform)
+        new = MpcCueing(
+            self.dt,
+            self.config,
+            self.limits,
+            self.platform,
+            self._owf0.with_state(state.owf),
+            self.owf_source,
+        )
         new._set_state(state)
         return new
 
@@ -597,6 +689,11 @@ class MpcCueing:
             pose, vel, acc, xs = state.interval
             self._interval = (pose.copy(), vel.copy(), acc.copy(), tuple(x.copy() for x in xs))
         self._owf = self._owf.with_state(state.owf)
+        if state.innovation is None:
+            self._inno = None
+        else:
+            mean, caps, dx = state.innovation
+            self._inno = (mean.copy(), caps.copy(), dx.copy())
 
     def reference_description(self) -> str:
         """Which reference the MPC uses, in words (also in ``params()``)."""
@@ -632,6 +729,9 @@ class MpcCueing:
                 if self._joints is None
                 else f"actuator speed and acceleration of {getattr(self.platform, 'name', 'the platform')}, "
                 f"linearised (margin {cfg.joint_margin:g}; IK failures {self._joints.ik_failures})"
+            ),
+            "optimal_filter": (
+                ("followed (w_follow) and fallback: " if self._follows else "fallback: ") + self.owf_source
             ),
             "config": cfg.to_dict(),
             "stats": self.stats.to_dict(),
@@ -670,8 +770,75 @@ class MpcCueing:
         U = np.repeat(u[None, :], N, axis=0)
         return U, U
 
-    def _solve_all(self, xs, xa, Uint, Uin, u_prevs):
-        """Solve every channel's QP; returns per channel (plan or None, reason)."""
+    def _continuation(
+        self, u: np.ndarray, future: np.ndarray | None, n: int, settle: bool, hold: bool = False
+    ) -> np.ndarray:
+        """The cueing input over the next ``n`` loop samples as the reference continues it
+        (held, decaying, or with preview the known future; as in :meth:`_reference_inputs`,
+        ``settle`` holds a missing future), or with ``hold`` simply held, (n, 6)."""
+        cfg = self.config
+        if cfg.preview and not hold:
+            if settle:
+                future = None
+            seq = future if future is not None and len(future) else u[None, :]
+            seq = np.asarray(seq, float)[:n]
+            if seq.shape[0] < n:
+                seq = np.vstack([seq, np.repeat(seq[-1:], n - seq.shape[0], axis=0)])
+            return seq
+        if cfg.reference == "decay" and not hold:
+            i = np.arange(1, n + 1, dtype=float)
+            return u[None, :] * np.exp(-i[:, None] * self.dt / np.array(cfg.decay_tau)[None, :])
+        return np.repeat(u[None, :], n, axis=0)
+
+    def _owf_predict(
+        self,
+        u: np.ndarray,
+        future: np.ndarray | None,
+        n: int,
+        settle: bool,
+        hold: bool = False,
+        x0: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The optimal washout filter's output (pose, vel, acc) over the next ``n`` loop samples
+        under the reference's input continuation (``hold``: the input held), from its current
+        state (or ``x0``), (n, 18). Reads the filter only (the worker thread calls it too)."""
+        return self._owf.predict(self._continuation(u, future, n, settle, hold), x0)
+
+    def _follow_targets(
+        self,
+        u: np.ndarray,
+        future: np.ndarray | None,
+        lead: int = 0,
+        settle: bool = False,
+        x0: np.ndarray | None = None,
+    ) -> list | None:
+        """Per channel, the optimal washout filter's predicted (position, velocity) of its DoF at
+        the end of each MPC period of the horizon, (N 2 nd,); ``lead`` loop samples before the
+        horizon starts (the worker plans the next MPC sample), from the filter's state ``x0``
+        (default: its current state). None when nothing follows it."""
+        if not self._follows:
+            return None
+        Y = self._owf_predict(u, future, lead + self.N * self.nsub, settle, x0=x0)
+        idx = lead + self.nsub * np.arange(1, self.N + 1) - 1
+        pose, vel = Y[idx, :6], Y[idx, 6:12]
+        out = []
+        for ch in self.channels:
+            d = list(ch.model.dofs)
+            yc = np.empty((self.N, 2 * ch.nd))
+            yc[:, 0::2], yc[:, 1::2] = pose[:, d], vel[:, d]
+            out.append(yc.reshape(-1))
+        return out
+
+    def _follow_request(self, u: np.ndarray, lead: int, settle: bool = False):
+        """What the worker thread needs to predict the followed motion itself (off the loop):
+        the input, the lead in loop samples and the filter's state now; None without following."""
+        if not self._follows:
+            return None
+        return (u.copy(), lead, settle, self._owf.state.copy())
+
+    def _solve_all(self, xs, xa, Uint, Uin, u_prevs, follow=None):
+        """Solve every channel's QP; returns per channel (plan or None, reason, solve time s,
+        iterations, the acceleration bound of the solve (nd,))."""
         out = []
         t_joint = 0.0
         bounds = None
@@ -681,16 +848,17 @@ class MpcCueing:
             # the linearisation's time is shared out over the channels' solve times, so that a
             # sample's time (their sum) includes it
             t_joint = (time.perf_counter() - t0) / len(self.channels)
-        for ch, x, sl, up in zip(self.channels, xs, self._xa_slices, u_prevs):
+        for i, (ch, x, sl, up) in enumerate(zip(self.channels, xs, self._xa_slices, u_prevs)):
             cols = list(ch.model.ref_inputs)
+            d = list(ch.model.dofs)
+            yf = None if follow is None else follow[i]
             if bounds is None:
-                res, plan, why = ch.solve(x, xa[sl], Uint[:, cols], Uin[:, cols], up)
+                res, plan, why = ch.solve(x, xa[sl], Uint[:, cols], Uin[:, cols], up, follow=yf)
             else:
-                d = list(ch.model.dofs)
                 res, plan, why = ch.solve(
-                    x, xa[sl], Uint[:, cols], Uin[:, cols], up, bounds[0][d], bounds[1][d]
+                    x, xa[sl], Uint[:, cols], Uin[:, cols], up, bounds[0][d], bounds[1][d], follow=yf
                 )
-            out.append((plan, why, res.time_s + t_joint, res.iterations))
+            out.append((plan, why, res.time_s + t_joint, res.iterations, ch.amax_of(bounds, d)))
         return out
 
     def _joint_bounds(self, xs, u_prevs) -> tuple[np.ndarray, np.ndarray]:
@@ -709,27 +877,47 @@ class MpcCueing:
 
     def _record(self, results) -> None:
         st = self.stats
-        for plan, why, t, it in results:
+        for plan, why, t, it, _ in results:
             st.solves += 1
             st.solve_times_s.append(t)
             st.max_iterations = max(st.max_iterations, it)
             if plan is None:
                 st.failures[why] += 1
 
-    def _boundary(self, u: np.ndarray, future, owf_pose: np.ndarray) -> None:
+    def _boundary(self, u: np.ndarray, future, owf_pose: np.ndarray, owf_acc: np.ndarray) -> None:
         """Start of an MPC period at input u: plan (or fall back) and lay out the period's motion."""
         self._last_u = u
+        mean = None
+        if self._follows:
+            # the filter's mean acceleration over this period as foreseen now (sample 0 is
+            # known; the input held over the period, or with preview its known future): the
+            # plan holds one acceleration per MPC period, and each loop sample of a fresh plan
+            # adds the filter's own departure from that mean (its shape within the period and
+            # what was not foreseen), capped (``_innovate``)
+            pred = np.empty((self.nsub, 6))
+            pred[0] = owf_acc
+            if self.nsub > 1:
+                pred[1:] = self._owf_predict(u, future, self.nsub - 1, False, hold=not self.config.preview)[
+                    :, 12:18
+                ]
+            mean = pred.mean(axis=0)
+            caps = np.zeros(6)
         if self._worker is not None:
             results = self._worker.take(self._period)
             if results is None:
-                results = [(None, "late", 0.0, 0)] * len(self.channels)
+                results = [(None, "late", 0.0, 0, None)] * len(self.channels)
                 self.stats.failures["late"] += len(self.channels)
             else:
                 self._record(results)
         else:
             Uint, Uin = self._reference_inputs(u, future)
             results = self._solve_all(
-                [ch.x for ch in self.channels], self._xa, Uint, Uin, [ch.u_prev for ch in self.channels]
+                [ch.x for ch in self.channels],
+                self._xa,
+                Uint,
+                Uin,
+                [ch.u_prev for ch in self.channels],
+                self._follow_targets(u, future),
             )
             self._record(results)
         nsub = self.nsub
@@ -737,8 +925,11 @@ class MpcCueing:
         vel = np.zeros((nsub, 6))
         acc = np.zeros((nsub, 6))
         xs = []
-        for ch, (plan, _, _, _) in zip(self.channels, results):
+        for ch, (plan, _, _, _, amax) in zip(self.channels, results):
             a, src = ch.interval(plan, owf_pose[list(ch.model.dofs)])
+            if mean is not None and src == "mpc":  # a fresh plan only (not a fallback's motion)
+                d = list(ch.model.dofs)
+                caps[d] = np.minimum(self._cap[d], self.config.margin * amax)
             self.stats.periods[src] += 1
             if src != "mpc":
                 self.stats.per_channel[ch.name][src] += 1
@@ -748,6 +939,8 @@ class MpcCueing:
             ch.u_prev = a[-1].copy()
             xs.append(x_end)
         self._interval = (pose, vel, acc, tuple(xs))
+        if mean is not None:
+            self._inno = (mean, caps, np.zeros(self._dx_A.shape[0]))
         if self._worker is not None:
             # ask for the plan of the next MPC sample, from the state this period ends in
             xa_next = self._xa.copy()
@@ -755,15 +948,22 @@ class MpcCueing:
                 xa_next = self._Aa @ xa_next + self._Ba @ u
             Uint, Uin = self._reference_inputs(u, None)
             self._worker.post(
-                self._period + 1, xs, xa_next, Uint, Uin, [ch.u_prev.copy() for ch in self.channels]
+                self._period + 1,
+                xs,
+                xa_next,
+                Uint,
+                Uin,
+                [ch.u_prev.copy() for ch in self.channels],
+                self._follow_request(u, nsub),
             )
 
     def _advance(self, u: np.ndarray) -> None:
         self._xa = self._Aa @ self._xa + self._Ba @ u
         self._sub += 1
         if self._sub == self.nsub:
-            for ch, x in zip(self.channels, self._interval[3]):
-                ch.x = x
+            dx = self._inno[2] if self._inno is not None else None
+            for ch, x, sl in zip(self.channels, self._interval[3], self._dx_slices):
+                ch.x = x if dx is None else x + dx[sl]
             self._sub = 0
             self._period += 1
 
@@ -781,14 +981,33 @@ class MpcCueing:
         u = self._check_u(u)
         if self.config.preview and future is None:
             raise ConfigError("mpc: preview needs the future of the trace; use run(U) or step(u, future=...)")
-        owf_pose = self._owf.step(u).pose
+        return self._step(u, None if future is None else np.asarray(future, float).reshape(-1, 6))
+
+    def _step(self, u: np.ndarray, future: np.ndarray | None) -> CabinState:
+        o = self._owf.step(u)
         if self._sub == 0:
-            self._boundary(u, None if future is None else np.asarray(future, float).reshape(-1, 6), owf_pose)
+            self._boundary(u, future, o.pose, o.acc)
         pose, vel, acc, _ = self._interval
         j = self._sub
-        out = CabinState(pose[j].copy(), vel[j].copy(), acc[j].copy())
+        if self._inno is None:
+            out = CabinState(pose[j].copy(), vel[j].copy(), acc[j].copy())
+        else:
+            out = self._innovate(j, o.acc, pose[j], vel[j], acc[j])
         self._advance(u)
         return out
+
+    def _innovate(self, j: int, owf_acc: np.ndarray, pose, vel, acc) -> CabinState:
+        """Loop sample j of a followed period: the plan plus the filter's departure from its
+        foreseen mean acceleration (capped per DoF), integrated exactly into the channels' state
+        correction (the cabin state is the plan's plus that correction)."""
+        mean, caps, dx = self._inno
+        e = np.clip(owf_acc - mean, -caps, caps)
+        P, V, A = pose + dx[self._dx_pos], vel + dx[self._dx_vel], acc + e
+        dx[:] = self._dx_A @ dx + self._dx_B @ e
+        if j == self.nsub - 1:
+            for ch in self.channels:
+                ch.u_prev = A[list(ch.model.dofs)]
+        return CabinState(P, V, A)
 
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace U (n, 6) -> CabinTrajectory: the same steps as :meth:`step` (with preview,
@@ -798,15 +1017,24 @@ class MpcCueing:
             bad = int(np.argwhere(~np.isfinite(U))[0, 0])
             raise ConfigError(f"mpc: non-finite cueing input at sample {bad}")
         n = U.shape[0]
-        owf = self._owf.run(U).pose
         pose = np.empty((n, 6))
         vel = np.empty((n, 6))
         acc = np.empty((n, 6))
         L = self.N * self.nsub + 1
         preview = self.config.preview
+        if self._follows:
+            # the followed motion is predicted from the filter's state at each MPC sample and
+            # its innovation enters every loop sample: the same steps as step()
+            for k in range(n):
+                s = self._step(U[k], U[k + 1 : k + L] if preview else None)
+                pose[k], vel[k], acc[k] = s.pose, s.vel, s.acc
+            if t is None:
+                t = self.dt * np.arange(n)
+            return CabinTrajectory(np.asarray(t, float), pose, vel, acc)
+        owf = self._owf.run(U)
         for k in range(n):
             if self._sub == 0:
-                self._boundary(U[k], U[k + 1 : k + L] if preview else None, owf[k])
+                self._boundary(U[k], U[k + 1 : k + L] if preview else None, owf.pose[k], owf.acc[k])
             P, V, A, _ = self._interval
             j = self._sub
             pose[k], vel[k], acc[k] = P[j], V[j], A[j]
@@ -844,6 +1072,7 @@ class MpcCueing:
                     Uint,
                     Uin,
                     [ch.u_prev.copy() for ch in self.channels],
+                    self._follow_request(u, self.nsub - self._sub + 1),
                 )
 
     def _post_first(self) -> None:
@@ -859,6 +1088,7 @@ class MpcCueing:
             Uint,
             Uin,
             [ch.u_prev.copy() for ch in self.channels],
+            self._follow_request(u, 0, settle=True),
         )
 
     @property
@@ -905,9 +1135,9 @@ class _Worker:
         self._thread = threading.Thread(target=self._loop, name="washout-mpc-solver", daemon=True)
         self._thread.start()
 
-    def post(self, period: int, xs, xa, Uint, Uin, u_prevs) -> None:
+    def post(self, period: int, xs, xa, Uint, Uin, u_prevs, follow=None) -> None:
         with self._cv:
-            self._request = (self._gen, period, [x.copy() for x in xs], xa, Uint, Uin, u_prevs)
+            self._request = (self._gen, period, [x.copy() for x in xs], xa, Uint, Uin, u_prevs, follow)
             self._cv.notify()
 
     def invalidate(self) -> None:
@@ -947,8 +1177,12 @@ class _Worker:
                     return
                 req, self._request = self._request, None
                 self._busy = True
-            gen, period, xs, xa, Uint, Uin, ups = req
-            results = self._mpc._solve_all(xs, xa, Uint, Uin, ups)
+            gen, period, xs, xa, Uint, Uin, ups, freq = req
+            follow = None
+            if freq is not None:
+                u, lead, settle, x0 = freq
+                follow = self._mpc._follow_targets(u, None, lead, settle, x0)
+            results = self._mpc._solve_all(xs, xa, Uint, Uin, ups, follow)
             with self._cv:
                 if gen == self._gen:
                     self._result = (gen, period, results)
@@ -987,4 +1221,21 @@ def make_mpc(dt: float, params: str | Path | Mapping | None = None, *, platform:
             raise ConfigError(f"{path}: MPC parameters must be a .toml file with an [mpc] table")
         cfg = load_config(path)
     limits = platform.envelope() if platform is not None else default_limits()
+    owf = None
+    if platform is not None and hasattr(platform, "fingerprint"):  # a platform that can be designed for
+        # the optimal washout filter sized for this platform (what `washout run --platform NAME
+        # --cueing optimal` runs): the fallback and the motion w_follow follows
+        from ..optimal import make_optimal
+        from ..platform_design import resolve_params
+
+        design = resolve_params("optimal", None, platform)
+        owf = make_optimal(dt, design)
+        return MpcCueing(
+            dt,
+            cfg,
+            limits,
+            platform,
+            owf,
+            f"the optimal washout sized for {getattr(platform, 'name', 'the platform')} ({design})",
+        )
     return MpcCueing(dt, cfg, limits, platform)

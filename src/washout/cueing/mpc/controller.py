@@ -110,6 +110,14 @@ class ChannelController:
         wi = np.array([cfg.w_int[dofs[j]] / self.half[j] ** 2 for j in int_dofs])  # (int p dt / (half 1 s))^2
         Wi = np.tile(wi, N)
         Dm = np.eye(N * nd) - np.eye(N * nd, k=-nd)  # (D U)_k = u_k - u_{k-1}
+        # following the optimal washout filter's predicted motion (w_follow, w_follow_vel):
+        # (p_k - p_owf,k)^2 / half^2 and (v_k - v_owf,k)^2 / v_max^2, on the same rows as Wc
+        wf = np.empty(2 * nd)
+        wf[0::2] = [cfg.w_follow[d] / self.half[j] ** 2 for j, d in enumerate(dofs)]
+        wf[1::2] = [cfg.w_follow_vel[d] / self.vel_true[j] ** 2 for j, d in enumerate(dofs)]
+        Wf = np.tile(wf, N)
+        self.follows = bool(np.any(wf > 0))
+        Wc = Wc + Wf
         H = 2.0 * (
             Gam_s.T @ (Ws[:, None] * Gam_s)
             + Gam_c.T @ (Wc[:, None] * Gam_c)
@@ -128,6 +136,8 @@ class ChannelController:
         Fu = -2.0 * Dm.T @ (Wj[:, None] * E0)
         self.H = 0.5 * (M.T @ H @ M + (M.T @ H @ M).T)
         self.Fx, self.Fr, self.Fu = M.T @ Fx, M.T @ Fr, M.T @ Fu
+        #: linear term of the followed motion Y (N 2 nd,: p, v per DoF per step)
+        self.F_follow = M.T @ (-2.0 * Gam_c.T * Wf[None, :]) if self.follows else None
         # the reference enters the linear term only: fold its maps in
         self.F_xa = self.Fr @ Phi_a
         self.F_int = self.Fr @ Gam_a
@@ -195,7 +205,9 @@ class ChannelController:
         self.plan_idx = 0
         self.shift_budget = 0
 
-    def settle(self, u0: np.ndarray, R: np.ndarray, cfg, thresholds, g: float) -> None:
+    def settle(
+        self, u0: np.ndarray, R: np.ndarray, cfg, thresholds, g: float, follow: np.ndarray | None = None
+    ) -> None:
         """Settled start under the constant scaled input u0 (6,) whose horizon reference is R.
 
         Without active constraints the MPC law is linear and time-invariant, so the closed loop
@@ -211,7 +223,10 @@ class ChannelController:
         Kf = (self.M @ Kf)[:nd]
         Ad, Bd = self.model.Ad, self.model.Bd
         A = np.block([[np.eye(nx) - Ad, -Bd], [-Kf @ self.Fx, np.eye(nd) - Kf @ self.Fu]])
-        b = np.concatenate([np.zeros(nx), Kf @ (self.Fr @ R)])
+        lin = self.Fr @ R
+        if self.F_follow is not None and follow is not None:
+            lin = lin + self.F_follow @ follow
+        b = np.concatenate([np.zeros(nx), Kf @ lin])
         try:
             sol = np.linalg.solve(A, b)
         except np.linalg.LinAlgError:
@@ -297,12 +312,17 @@ class ChannelController:
         u_prev: np.ndarray,
         vmax: np.ndarray | None = None,
         amax: np.ndarray | None = None,
+        follow: np.ndarray | None = None,
     ) -> tuple[QPResult, np.ndarray | None, str]:
         """Solve at state x0; returns (solver result, accepted plan (N, nd) or None, reason).
 
         ``vmax``, ``amax`` (nd,): per-DoF velocity and acceleration bounds of this solve (the
-        joint-space constraints), at most the envelope's; None: the envelope's."""
+        joint-space constraints), at most the envelope's; None: the envelope's. ``follow``
+        (N 2 nd,): the optimal washout filter's predicted position and velocity of this
+        channel's DoF at the end of each MPC period (used when ``w_follow`` is set)."""
         f_ref = self.F_xa @ xa0 + self.F_int @ Uint.reshape(-1) + self.F_in @ Uin.reshape(-1)
+        if self.F_follow is not None and follow is not None:
+            f_ref = f_ref + self.F_follow @ follow
         w_rot = None
         if self.rot_pair:
             # rate of the aircraft on the pair's rotational axis at each step of the horizon
@@ -348,6 +368,11 @@ class ChannelController:
             return np.repeat(self.plan[self.plan_idx : self.plan_idx + 1], self.nsub, axis=0), "shifted"
         self.plan = None
         return self.track(target), "optimal"
+
+    def amax_of(self, bounds, dofs) -> np.ndarray:
+        """The acceleration bound (nd,) of a solve: the envelope's, or the joint-space one
+        (``bounds[1][dofs]``) where that is tighter."""
+        return self.acc_max if bounds is None else np.minimum(bounds[1][dofs], self.acc_max)
 
     def track(self, target: np.ndarray) -> np.ndarray:
         """Loop-rate accelerations toward ``target`` within the channel's limits.
