@@ -135,3 +135,39 @@ def test_following_with_the_worker_thread():
     _inside(traj, SMALL)
     _continuous(traj, SMALL)
     assert m.stats.to_dict()["failures"]["late"] == 0
+
+
+def test_starting_the_worker_mid_period_hands_over_the_exact_state(monkeypatch):
+    """Offline (inline solves, loop-rate departure on) and then the worker thread from a sample
+    inside an MPC period: the worker's first plan is for the state that period really ends in."""
+    import washout.cueing.mpc as mpc_mod
+
+    posted = []
+    post = mpc_mod._Worker.post
+
+    def spy(self, period, xs, *a):
+        posted.append([x.copy() for x in xs])
+        return post(self, period, xs, *a)
+
+    monkeypatch.setattr(mpc_mod._Worker, "post", spy)
+    U = _random_input(300, 8, rot=False)
+    m = _mpc(SMALL, **FOLLOW)
+    out = [m.step(u) for u in U[:102]]  # 102: inside the 26th MPC period
+    assert m._sub != 0 and m._inno is not None and np.any(m._inno[2] != 0)
+    with m:
+        m.start_worker()
+        assert m._worker.wait_idle(5.0)
+        k = 102
+        while m._sub != 0:  # to the end of that period
+            out.append(m.step(U[k]))
+            k += 1
+        for x, ch in zip(posted[0], m.channels):
+            np.testing.assert_allclose(x, ch.x, rtol=0, atol=1e-12)
+        for j in range(k, len(U)):
+            out.append(m.step(U[j]))
+            if j % m.nsub == 0:
+                assert m._worker.wait_idle(5.0)
+    traj = CabinTrajectory.from_states(DT * np.arange(len(U)), out)
+    _inside(traj, SMALL)
+    _continuous(traj, SMALL)
+    assert m.stats.to_dict()["failures"]["late"] == 0

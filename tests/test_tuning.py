@@ -136,9 +136,22 @@ def test_objective_terms_by_hand():
     assert objective_terms(ac, ac, pose, zero, zero, th, lim, active)[1] == pytest.approx(1 / 6)
     vel = np.tile(lim.vel_max, (n, 1))
     assert objective_terms(ac, ac, zero, vel, zero, th, lim, active)[4] == pytest.approx(0.5)
+    # term VI, false cues: a felt cue where the aircraft pilot feels nothing is false on every
+    # sample; one below threshold is not felt; an inverted cue is false wherever it is felt
+    assert objective_terms(zero, zero + 2 * th, zero, zero, zero, th, lim, active)[5] == pytest.approx(1.0)
+    assert objective_terms(zero, zero + 0.5 * th, zero, zero, zero, th, lim, active)[5] == 0.0
+    felt = np.mean(np.abs(ac) > th, axis=0).mean()
+    assert 0.5 < felt < 1.0
+    assert objective_terms(ac, -ac, zero, zero, zero, th, lim, active)[5] == pytest.approx(felt)
+    # it is the evaluation's false-cue fraction, averaged over the axes
+    from washout.evaluation import false_cue_mask
+
+    sim = ac + np.column_stack([0.3 * np.cos(5 * t + k) for k in range(6)])
+    ref = np.mean([np.mean(false_cue_mask(sim[:, i], ac[:, i], th[i])) for i in range(6)])
+    assert objective_terms(ac, sim, zero, zero, zero, th, lim, active)[5] == pytest.approx(ref, abs=1e-15)
     w = ObjectiveWeights()
-    terms = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
-    assert combine(terms, w) == pytest.approx(1 + 0.5 * (2 + 3 + 4 + 5))
+    terms = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    assert combine(terms, w) == pytest.approx(1 + 0.5 * (2 + 3 + 4 + 5) + 3 * 6)
     assert split(terms, w).sum() == pytest.approx(combine(terms, w))
 
 
@@ -149,7 +162,7 @@ def test_weights_and_objective_config_are_validated():
     with pytest.raises(ConfigError, match="weights.motion must be non-negative"):
         ObjectiveWeights(motion=-1)
     with pytest.raises(ConfigError, match="at least one"):
-        ObjectiveWeights(0, 0, 0, 0, 0)
+        ObjectiveWeights(0, 0, 0, 0, 0, 0)
     with pytest.raises(ConfigError, match="unknown objective key"):
         ObjectiveConfig.from_dict({"weight": {}})
 
@@ -326,6 +339,22 @@ def test_tune_config_validation(tmp_path):
 
     with pytest.raises(ScenarioError, match="unknown scenario 'nope'"):
         tune(TuneConfig(scenarios=("nope",)), None, progress=False)
+
+
+def test_cli_config_file_may_leave_the_scenarios_to_the_options(tmp_path):
+    """A --config file with only the objective's weights, the scenarios from --scenario: the
+    options go on top of the file, and the whole is validated once (errors name the file)."""
+    from washout.cli import build_parser
+    from washout.cli.tune import config_from_args
+
+    p = tmp_path / "w.toml"
+    p.write_text("[tune.objective.weights]\nfalse_cue = 3.0\n")
+    args = build_parser().parse_args(["tune", "--config", str(p), "--scenario", "surge_step"])
+    cfg = config_from_args(args)
+    assert cfg.scenarios == ("surge_step",) and cfg.objective.weights.false_cue == 3.0
+    p.write_text("[tune.objective.weights]\nfalse_cue = -1\n")
+    with pytest.raises(ConfigError, match=f"{p}: .*false_cue must be non-negative"):
+        config_from_args(build_parser().parse_args(["tune", "--config", str(p), "--scenario", "surge_step"]))
 
 
 def test_checkpoint_errors(tmp_path):

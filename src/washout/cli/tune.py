@@ -109,10 +109,17 @@ def _say(msg: str) -> None:
 
 def config_from_args(args: argparse.Namespace):
     """The :class:`~washout.tuning.TuneConfig` the options describe (file first, then options)."""
-    from ..errors import ConfigError
-    from ..tuning import TuneConfig, load_config
+    from pathlib import Path
 
-    base = load_config(args.config).to_dict() if args.config else {}
+    from ..errors import ConfigError
+    from ..io import read_toml_table
+    from ..tuning import TuneConfig
+
+    # the file's table as it is (a file may leave the scenarios to --scenario); validated once,
+    # with the options on top, below
+    base = (
+        dict(read_toml_table(Path(args.config), "tune", "tuning configuration file")) if args.config else {}
+    )
     for opt, key in _RUN_OPTIONS.items():
         v = getattr(args, opt)
         if v is None or v is False:
@@ -131,7 +138,12 @@ def config_from_args(args: argparse.Namespace):
         raise ConfigError(
             "tune needs at least one training scenario: --scenario NAME (e.g. cruise, surge_step)"
         )
-    return TuneConfig.from_dict(base)
+    try:
+        return TuneConfig.from_dict(base)
+    except ConfigError as exc:
+        if args.config:
+            raise ConfigError(f"{args.config}: {exc}") from None
+        raise
 
 
 def main(args: argparse.Namespace) -> int:

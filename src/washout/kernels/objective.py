@@ -1,10 +1,10 @@
-"""Compiled evaluation of one GA candidate's cabin motion on one scenario (terms I-V).
+"""Compiled evaluation of one GA candidate's cabin motion on one scenario (terms I-VI).
 
 Replaces the NumPy chain of ``CandidateEvaluator.scenario_terms``
 (:func:`washout.tuning.objective.envelope_excess`, ``enforce_envelope``, ``sense_cabin``,
 ``sensed_deviation``, ``objective_terms``: some thirty full-length passes and temporaries per
 candidate) by :func:`scenario_terms`: the envelope use, the saturated motion, the simulator
-pilot's head motion and vestibular recursion (:mod:`washout.kernels.lti`) and the five terms'
+pilot's head motion and vestibular recursion (:mod:`washout.kernels.lti`) and the six terms'
 sums in a few passes over one candidate's samples. Means and standard deviations are taken as
 NumPy takes them along the sample axis (sequential sums, two passes for the deviations), so
 the terms equal the reference's to rounding (tests/test_kernels.py: 1e-12).
@@ -25,7 +25,7 @@ __all__ = ["scenario_terms", "ScenarioPlan"]
 
 @njit
 def _terms(pose, vel, acc, lim, meta, coef, settle, g, kz, ac_dev, th, active, out):  # pragma: no cover
-    """Terms I-V into ``out`` (5,); returns the envelope excess (inf: not finite, ``out`` untouched).
+    """Terms I-VI into ``out`` (6,); returns the envelope excess (inf: not finite, ``out`` untouched).
 
     ``lim`` (4, 6): pose_min, pose_max, vel_max, acc_max. ``settle`` (nstates, 6): the map from
     the first sensed input to the vestibular stage's steady state.
@@ -75,8 +75,13 @@ def _terms(pose, vel, acc, lim, meta, coef, settle, g, kz, ac_dev, th, active, o
     sa = np.zeros(6)
     sac = np.zeros(6)
     ssim = np.zeros(6)
+    nfalse = np.zeros(6)
     for k in range(n):
         for j in range(6):
+            s_kj = S[k, j]
+            a_kj = ac_dev[k, j]
+            if abs(s_kj) > th[j] and (abs(a_kj) <= th[j] or np.sign(s_kj) != np.sign(a_kj)):
+                nfalse[j] += 1.0
             e = S[k, j] - ac_dev[k, j]
             se[j] += e
             sae[j] += abs(e)
@@ -125,6 +130,10 @@ def _terms(pose, vel, acc, lim, meta, coef, settle, g, kz, ac_dev, th, active, o
     out[2] = t_var / 6
     out[3] = t_cor / cnt if cnt else 0.0
     out[4] = t_mot / 6
+    t_false = 0.0
+    for j in range(6):
+        t_false += nfalse[j] / n
+    out[5] = t_false / 6
     return use - 1.0
 
 
@@ -154,13 +163,13 @@ class ScenarioPlan:
 
 
 def scenario_terms(evaluator, pose, vel, acc, k: int, g: float):
-    """(terms (5,), envelope excess) of one cabin motion on scenario ``k`` of a
+    """(terms (6,), envelope excess) of one cabin motion on scenario ``k`` of a
     ``CandidateEvaluator``; NaN terms and ``inf`` when the motion is not finite."""
     plans = evaluator.__dict__.setdefault("_kplans", {})
     plan = plans.get(k)
     if plan is None:
         plan = plans[k] = ScenarioPlan(evaluator, k, g)
-    out = np.full(5, np.nan)
+    out = np.full(6, np.nan)
     exc = _terms(
         np.ascontiguousarray(pose, float),
         np.ascontiguousarray(vel, float),

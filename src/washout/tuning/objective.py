@@ -14,6 +14,9 @@ III    variance       mean over the six sensed axes of std(e_i) / threshold_i   
 IV     correlation    mean over the active axes of (1 - Pearson(aircraft_i, sim_i))    O_cor
 V      motion         mean over the six DoF of (mean|vel_j| / vel_max_j
                       + mean|acc_j| / acc_max_j) / 2                                   O_lim
+VI     false cues     mean over the six sensed axes of the fraction of samples with a  (new)
+                      false cue: |sim_i| > threshold_i while the aircraft's |ac_i| is
+                      at most threshold_i or of the other sign
 =====  =============  ==============================================================  ========
 
 ``e_i`` is the perception error on axis i (fx, fy, fz, p, q, r): simulator pilot's sensed
@@ -26,7 +29,11 @@ eq. 19's |z_sim - z_0| generalised to all six DoF, in units of the envelope. Ter
 standard deviation, the square root of the paper's variance, so that it has the same units
 (thresholds) as term I and does not swamp it. An axis is *active* for term IV when the aircraft
 pilot's sensed signal has a standard deviation of at least ``active_fraction`` (default 0.1) of
-its threshold; a simulator signal with no variation counts as correlation 0.
+its threshold; a simulator signal with no variation counts as correlation 0. Term VI is the
+evaluation's false-cue fraction (:func:`washout.evaluation.false_cue_mask`, ``false_cue_fraction``
+in ``metrics.json``), so that the tuning weighs what the evaluation reports: a felt cue the
+aircraft pilot does not feel, or feels the other way (the tilt's false pitch and roll rate, the
+g sin(phi) side force of a roll), costs its share of the flight whatever its size.
 
 The objective is ``sum_k weight_k * term_k`` (:class:`ObjectiveWeights`). The multi-objective
 form splits the same sum in two: perception error (I + III + IV, weighted) and platform usage
@@ -62,16 +69,17 @@ __all__ = [
 ]
 
 #: term keys, in the order of the paper's sub-problems I-V
-TERMS = ("perception", "displacement", "variance", "correlation", "motion")
+TERMS = ("perception", "displacement", "variance", "correlation", "motion", "false_cue")
 TERM_LABELS = {
     "perception": "I perception error",
     "displacement": "II platform displacement",
     "variance": "III error variation",
     "correlation": "IV 1 - correlation",
     "motion": "V platform velocity/acceleration",
+    "false_cue": "VI false-cue fraction",
 }
 #: which objective each term belongs to in the multi-objective form
-PERCEPTION_TERMS = ("perception", "variance", "correlation")
+PERCEPTION_TERMS = ("perception", "variance", "correlation", "false_cue")
 PLATFORM_TERMS = ("displacement", "motion")
 
 
@@ -81,17 +89,18 @@ def _number(owner: str, name: str, v, *, positive: bool = False) -> float:
 
 @dataclass(frozen=True)
 class ObjectiveWeights:
-    """Weights of the five terms (dimensionless, non-negative, not all zero).
+    """Weights of the six terms (dimensionless, non-negative, not all zero).
 
     Defaults: perception error 1, platform displacement 0.5, error variation 0.5,
-    correlation 0.5, platform velocity/acceleration 0.5. They make the perception error the
-    leading term while the platform terms still resist needless motion; docs/tuning.md gives the
-    magnitudes at the LQR seed that they were chosen against.
+    correlation 0.5, platform velocity/acceleration 0.5, false cues 3. They make the perception
+    error the leading term while the platform terms still resist needless motion; docs/tuning.md
+    gives the magnitudes at the LQR seed that they were chosen against (and why 3 for the
+    false-cue fraction).
 
     Attributes
     ----------
-    perception, displacement, variance, correlation, motion : float
-        Weights of terms I, II, III, IV, V.
+    perception, displacement, variance, correlation, motion, false_cue : float
+        Weights of terms I, II, III, IV, V, VI.
     """
 
     perception: float = 1.0
@@ -99,6 +108,7 @@ class ObjectiveWeights:
     variance: float = 0.5
     correlation: float = 0.5
     motion: float = 0.5
+    false_cue: float = 3.0
 
     def __post_init__(self):
         for f in fields(self):
@@ -107,7 +117,7 @@ class ObjectiveWeights:
             raise ConfigError("weights: at least one objective weight must be positive")
 
     def vector(self) -> np.ndarray:
-        """Weights in :data:`TERMS` order, shape (5,)."""
+        """Weights in :data:`TERMS` order, shape (6,)."""
         return np.array([getattr(self, k) for k in TERMS])
 
     @classmethod
@@ -225,7 +235,7 @@ def objective_terms(
     limits: PlatformLimits,
     active: np.ndarray,
 ) -> np.ndarray:
-    """The five terms (I-V) of one scenario, in :data:`TERMS` order.
+    """The six terms (I-VI) of one scenario, in :data:`TERMS` order.
 
     Parameters
     ----------
@@ -242,7 +252,7 @@ def objective_terms(
 
     Returns
     -------
-    ndarray, shape (5,) or (b, 5)
+    ndarray, shape (6,) or (b, 6)
     """
     th = np.asarray(thresholds, float)
     lo, hi, vmax, amax = _limits_arrays(limits)
@@ -268,7 +278,10 @@ def objective_terms(
         t_cor = np.mean(1.0 - np.clip(rho, -1.0, 1.0), axis=-1)
     else:
         t_cor = np.zeros(np.shape(t_perc))
-    return np.stack(np.broadcast_arrays(t_perc, t_disp, t_var, t_cor, t_mot), axis=-1)
+    felt = np.abs(sim_dev) > th
+    wrong = (np.abs(ac_dev) <= th) | (np.sign(sim_dev) != np.sign(ac_dev))
+    t_false = np.mean(np.mean(felt & wrong, axis=-2), axis=-1)
+    return np.stack(np.broadcast_arrays(t_perc, t_disp, t_var, t_cor, t_mot, t_false), axis=-1)
 
 
 def combine(terms: np.ndarray, weights: ObjectiveWeights) -> np.ndarray | float:

@@ -403,7 +403,7 @@ class CandidateEvaluator:
         return sensed_deviation(sensed, self.vestibular)
 
     def scenario_terms(self, x: np.ndarray, k: int) -> tuple[np.ndarray, float]:
-        """Terms I-V (5,) on scenario ``k`` (enforced motion) and its envelope excess.
+        """Terms I-VI (6,) on scenario ``k`` (enforced motion) and its envelope excess.
 
         Compiled (:func:`washout.kernels.objective.scenario_terms`); the reference code below
         inside ``washout.kernels.reference()``.
@@ -514,7 +514,7 @@ class TuningProblem(Problem):
     The population is evaluated as a whole (``elementwise=False``): it is cut into ``n_chunks``
     chunks that the ``runner`` (a pymoo parallelization object: looped, starmap over a process
     pool, or Dask) maps :func:`evaluate_chunk` over. Besides ``F`` and ``G`` every individual
-    gets ``terms`` (5) and ``objective`` (the scalar, also in the multi-objective form).
+    gets ``terms`` (6) and ``objective`` (the scalar, also in the multi-objective form).
 
     Parameters
     ----------

@@ -33,7 +33,8 @@ have. Following, each loop sample of a fresh plan also takes the filter's own de
 its foreseen mean acceleration over the MPC period (the plan holds one acceleration per period;
 this carries the filter's shape within the period and what it did not foresee, such as a step
 between MPC samples), capped per DoF at the margin's share of the acceleration bound and of
-the speed change one period allows, so that the constraints still hold. The
+the speed change one period allows, so that the constraints still hold (not with the worker
+thread, which plans from the state a period ends in and needs it exactly). The
 reference over the horizon comes from the aircraft pilot's vestibular state and the scaled
 cueing input: held from the current sample (``reference = "hold"``, the default), decaying
 (``"decay"``, time constant ``decay_tau``), or with ``preview = true`` (offline only; CLI
@@ -888,8 +889,10 @@ class MpcCueing:
         """Start of an MPC period at input u: plan (or fall back) and lay out the period's motion."""
         self._last_u = u
         mean = None
-        if self._follows:
-            # the filter's mean acceleration over this period as foreseen now (sample 0 is
+        if self._follows and self._worker is None:
+            # (not with the worker thread: it plans the next MPC sample from the state this
+            # period ends in, which must then be known exactly when the request is posted.)
+            # The filter's mean acceleration over this period as foreseen now (sample 0 is
             # known; the input held over the period, or with preview its known future): the
             # plan holds one acceleration per MPC period, and each loop sample of a fresh plan
             # adds the filter's own departure from that mean (its shape within the period and
@@ -939,8 +942,7 @@ class MpcCueing:
             ch.u_prev = a[-1].copy()
             xs.append(x_end)
         self._interval = (pose, vel, acc, tuple(xs))
-        if mean is not None:
-            self._inno = (mean, caps, np.zeros(self._dx_A.shape[0]))
+        self._inno = None if mean is None else (mean, caps, np.zeros(self._dx_A.shape[0]))
         if self._worker is not None:
             # ask for the plan of the next MPC sample, from the state this period ends in
             xa_next = self._xa.copy()
@@ -1065,9 +1067,17 @@ class MpcCueing:
                 for _ in range(self.nsub - self._sub):
                     xa_next = self._Aa @ xa_next + self._Ba @ u
                 Uint, Uin = self._reference_inputs(u, None)
+                xs = list(self._interval[3])
+                if self._inno is not None:
+                    # the loop-rate departure stops here (the worker needs the period's end
+                    # state exactly): the correction made so far carries on through the dynamics
+                    _, caps, dx = self._inno
+                    caps[:] = 0.0
+                    dxe = np.linalg.matrix_power(self._dx_A, self.nsub - self._sub) @ dx
+                    xs = [x + dxe[sl] for x, sl in zip(xs, self._dx_slices)]
                 self._worker.post(
                     self._period + 1,
-                    list(self._interval[3]),
+                    xs,
                     xa_next,
                     Uint,
                     Uin,
