@@ -120,6 +120,13 @@ def test_following_starts_settled():
     assert out.pose[0, 4] > 1 * DEG  # tilted for the sustained surge from the first sample
 
 
+def _inside_continuous_never_late(states, m) -> None:
+    traj = CabinTrajectory.from_states(DT * np.arange(len(states)), states)
+    _inside(traj, SMALL)
+    _continuous(traj, SMALL)
+    assert m.stats.to_dict()["failures"]["late"] == 0
+
+
 def test_following_with_the_worker_thread():
     U = _random_input(400, 5, rot=False)
     m = _mpc(SMALL, **FOLLOW)
@@ -131,10 +138,7 @@ def test_following_with_the_worker_thread():
             out.append(m.step(u))
             if k % m.nsub == 0:
                 assert m._worker.wait_idle(5.0)
-    traj = CabinTrajectory.from_states(DT * np.arange(len(U)), out)
-    _inside(traj, SMALL)
-    _continuous(traj, SMALL)
-    assert m.stats.to_dict()["failures"]["late"] == 0
+    _inside_continuous_never_late(out, m)
 
 
 def test_starting_the_worker_mid_period_hands_over_the_exact_state(monkeypatch):
@@ -167,7 +171,4 @@ def test_starting_the_worker_mid_period_hands_over_the_exact_state(monkeypatch):
             out.append(m.step(U[j]))
             if j % m.nsub == 0:
                 assert m._worker.wait_idle(5.0)
-    traj = CabinTrajectory.from_states(DT * np.arange(len(U)), out)
-    _inside(traj, SMALL)
-    _continuous(traj, SMALL)
-    assert m.stats.to_dict()["failures"]["late"] == 0
+    _inside_continuous_never_late(out, m)

@@ -945,19 +945,7 @@ class MpcCueing:
         self._inno = None if mean is None else (mean, caps, np.zeros(self._dx_A.shape[0]))
         if self._worker is not None:
             # ask for the plan of the next MPC sample, from the state this period ends in
-            xa_next = self._xa.copy()
-            for _ in range(nsub):
-                xa_next = self._Aa @ xa_next + self._Ba @ u
-            Uint, Uin = self._reference_inputs(u, None)
-            self._worker.post(
-                self._period + 1,
-                xs,
-                xa_next,
-                Uint,
-                Uin,
-                [ch.u_prev.copy() for ch in self.channels],
-                self._follow_request(u, nsub),
-            )
+            self._post_next(u, xs, nsub, nsub)
 
     def _advance(self, u: np.ndarray) -> None:
         self._xa = self._Aa @ self._xa + self._Ba @ u
@@ -1063,10 +1051,6 @@ class MpcCueing:
                 # plan for the next MPC sample from where the current period ends (reference held
                 # from the last input; the aircraft state is advanced to then the same way)
                 u = self._last_u
-                xa_next = self._xa.copy()
-                for _ in range(self.nsub - self._sub):
-                    xa_next = self._Aa @ xa_next + self._Ba @ u
-                Uint, Uin = self._reference_inputs(u, None)
                 xs = list(self._interval[3])
                 if self._inno is not None:
                     # the loop-rate departure stops here (the worker needs the period's end
@@ -1075,15 +1059,26 @@ class MpcCueing:
                     caps[:] = 0.0
                     dxe = np.linalg.matrix_power(self._dx_A, self.nsub - self._sub) @ dx
                     xs = [x + dxe[sl] for x, sl in zip(xs, self._dx_slices)]
-                self._worker.post(
-                    self._period + 1,
-                    xs,
-                    xa_next,
-                    Uint,
-                    Uin,
-                    [ch.u_prev.copy() for ch in self.channels],
-                    self._follow_request(u, self.nsub - self._sub + 1),
-                )
+                self._post_next(u, xs, self.nsub - self._sub, self.nsub - self._sub + 1)
+
+    def _post_next(self, u: np.ndarray, xs, xa_steps: int, lead: int) -> None:
+        """Post the plan of the next MPC sample to the worker: from the channel states ``xs`` the
+        current period ends in, the aircraft state ``xa_steps`` loop samples on and the filter's
+        prediction ``lead`` samples on (the reference held from the newest input ``u``)."""
+        xa_next = self._xa.copy()
+        for _ in range(xa_steps):
+            xa_next = self._Aa @ xa_next + self._Ba @ u
+        Uint, Uin = self._reference_inputs(u, None)
+        assert self._worker is not None
+        self._worker.post(
+            self._period + 1,
+            xs,
+            xa_next,
+            Uint,
+            Uin,
+            [ch.u_prev.copy() for ch in self.channels],
+            self._follow_request(u, lead),
+        )
 
     def _post_first(self) -> None:
         """Ask the worker for the first MPC sample, planned from the reset state (the settled
