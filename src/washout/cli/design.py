@@ -235,6 +235,12 @@ def _platform_optimal(args, cfg, *, input_model: bool):
         + ", ".join(f"{r['gain']:g} (mean fz {r['fz']:.2f})" for r in steps["heave_gain_choice"])
         + f"; chosen {sized.config.to_dict()['heave']['gain']:g}"
     )
+    _print_use(args, sized)
+    return sized, steps
+
+
+def _print_use(args, sized) -> None:
+    """The sizing's factors and each channel's envelope use against the target."""
     print(
         f"sized to {args.platform}'s envelope on {', '.join(args.scenarios)}: factors "
         + ", ".join(f"{g} {k:.3g}" for g, k in sized.factor.items())
@@ -242,7 +248,6 @@ def _platform_optimal(args, cfg, *, input_model: bool):
     )
     for name, u in sized.use.items():
         print(f"  {name:12s} use {u:.2f} ({sized.binding[name]})")
-    return sized, steps
 
 
 def _size(args, algorithm: str, cfg):
@@ -259,13 +264,7 @@ def _size(args, algorithm: str, cfg):
     traces = training_traces(args.scenarios)
     fn = size_optimal if algorithm == "optimal" else size_classical
     sized = fn(env, traces, cfg, target=args.target)
-    print(
-        f"sized to {args.platform}'s envelope on {', '.join(args.scenarios)}: factors "
-        + ", ".join(f"{g} {k:.3g}" for g, k in sized.factor.items())
-        + f"; largest use {max(sized.use.values()):.2f} (target {args.target:g})"
-    )
-    for name, u in sized.use.items():
-        print(f"  {name:12s} use {u:.2f} ({sized.binding[name]})")
+    _print_use(args, sized)
     return sized
 
 

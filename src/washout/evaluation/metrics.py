@@ -30,10 +30,12 @@ def _pearson(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.clip(np.corrcoef(a, b)[0, 1], -1.0, 1.0))
 
 
-def false_cue_mask(sim: np.ndarray, ac: np.ndarray, threshold: float) -> np.ndarray:
+def false_cue_mask(sim: np.ndarray, ac: np.ndarray, threshold: float | np.ndarray) -> np.ndarray:
     """Samples where the simulator cue is felt (|sim| > threshold) but wrong.
 
     Wrong means the aircraft's sensed signal is below threshold, or has the opposite sign.
+    ``threshold`` may be one per axis (shape (6,)), broadcast over the last axis of ``sim``
+    and ``ac`` (the tuning objective's term VI passes (n, 6) or (b, n, 6) arrays).
     """
     felt = np.abs(sim) > threshold
     return felt & ((np.abs(ac) <= threshold) | (np.sign(sim) != np.sign(ac)))

@@ -340,11 +340,9 @@ def _extend_end(C, S, P, K, W, q, lo_b, hi_b, out):  # pragma: no cover - compil
     if not t0 <= t1 or t0 > 1e6:
         return False
     c = W[W_T : W_T + 6]
-    qn = W[W_QN : W_QN + 6]
     for i in range(6):
         c[i] = Aa[i] + t0 * Dd[i]
-        qn[i] = q[i] + c[i]
-    if _stop_ok(C, S, K, W, q, c, qn, False, 0, 0.0):
+    if _stop_here(C, S, K, W, q, c):
         return False
     for i in range(6):
         out[i] = q[i] + c[i]
@@ -358,6 +356,15 @@ def _stop_at(C, S, K, W, q, D, j, tau, exact):  # pragma: no cover - compiled
     for i in range(6):
         qn[i] = q[i] + D[i]
     return _stop_ok(C, S, K, W, q, D, qn, True, j, tau, exact)
+
+
+@njit
+def _stop_here(C, S, K, W, q, D):  # pragma: no cover - compiled
+    """``_stop_ok(q, D)`` with ``qn = q + D`` and the whole lookahead left (no path position)."""
+    qn = W[W_QN : W_QN + 6]
+    for i in range(6):
+        qn[i] = q[i] + D[i]
+    return _stop_ok(C, S, K, W, q, D, qn, False, 0, 0.0)
 
 
 _RETRY = 1 << 14
@@ -471,10 +478,7 @@ def _track(C, S, P, K, W, q, d, lo_b, hi_b, final, out):  # pragma: no cover - c
         w = _closing(h, END_DECEL * C[C_U + i]) if h > 0.0 else 0.0
         x = cv + w if e > 0.0 else cv - w
         c[i] = _pmin(_pmax(x, lo_b[i]), hi_b[i])
-    qn = W[W_QN : W_QN + 6]
-    for i in range(6):
-        qn[i] = q[i] + c[i]
-    if _stop_ok(C, S, K, W, q, c, qn, False, 0, 0.0):
+    if _stop_here(C, S, K, W, q, c):
         return False
     for i in range(6):
         out[i] = q[i] + c[i]
@@ -593,10 +597,7 @@ def _walk(C, S, P, K, W, q, d, final, out, reanchor):  # pragma: no cover - comp
             c = W[W_T : W_T + 6]
             for i in range(6):
                 c[i] = _pmin(_pmax(tau * B0[i], lo_b[i]), hi_b[i])
-            qn = W[W_QN : W_QN + 6]
-            for i in range(6):
-                qn[i] = q[i] + c[i]
-            if not _stop_ok(C, S, K, W, q, c, qn, False, 0, 0.0):
+            if not _stop_here(C, S, K, W, q, c):
                 S[S_ONPATH] = 0.0
                 for i in range(6):
                     out[i] = q[i] + c[i]

@@ -36,7 +36,7 @@ aircraft pilot does not feel, or feels the other way (the tilt's false pitch and
 g sin(phi) side force of a roll), costs its share of the flight whatever its size.
 
 The objective is ``sum_k weight_k * term_k`` (:class:`ObjectiveWeights`). The multi-objective
-form splits the same sum in two: perception error (I + III + IV, weighted) and platform usage
+form splits the same sum in two: perception error (I + III + IV + VI, weighted) and platform usage
 (II + V, weighted), so the two objectives of the Pareto front add up to the scalar objective.
 
 Feasibility is not part of the objective: :func:`envelope_excess` (largest use of any limit
@@ -52,6 +52,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 import numpy as np
 
 from ..errors import ConfigError
+from ..evaluation.metrics import false_cue_mask
 from ..platform.limits import PlatformLimits
 from ..validation import check_keys, number, set_fields
 
@@ -68,7 +69,7 @@ __all__ = [
     "active_axes",
 ]
 
-#: term keys, in the order of the paper's sub-problems I-V
+#: term keys, in the order of the paper's sub-problems I-V, then the false cues (VI)
 TERMS = ("perception", "displacement", "variance", "correlation", "motion", "false_cue")
 TERM_LABELS = {
     "perception": "I perception error",
@@ -278,9 +279,7 @@ def objective_terms(
         t_cor = np.mean(1.0 - np.clip(rho, -1.0, 1.0), axis=-1)
     else:
         t_cor = np.zeros(np.shape(t_perc))
-    felt = np.abs(sim_dev) > th
-    wrong = (np.abs(ac_dev) <= th) | (np.sign(sim_dev) != np.sign(ac_dev))
-    t_false = np.mean(np.mean(felt & wrong, axis=-2), axis=-1)
+    t_false = np.mean(np.mean(false_cue_mask(sim_dev, ac_dev, th), axis=-2), axis=-1)
     return np.stack(np.broadcast_arrays(t_perc, t_disp, t_var, t_cor, t_mot, t_false), axis=-1)
 
 

@@ -531,7 +531,6 @@ class MpcCueing:
         if owf is not None and getattr(owf, "dt", self.dt) != self.dt:
             raise ConfigError(f"mpc: the optimal washout filter runs at dt {owf.dt}, the MPC at {self.dt}")
         self._owf = owf if owf is not None else _fallback_filter(self.dt)
-        self._owf0 = self._owf
         self.owf_source = owf_source if owf is not None else "the default design"
         self._follows = any(ch.follows for ch in self.channels)
         # cap per DoF of the filter's own acceleration within an MPC period (the innovation,
@@ -670,7 +669,7 @@ class MpcCueing:
             self.config,
             self.limits,
             self.platform,
-            self._owf0.with_state(state.owf),
+            self._owf.with_state(state.owf),
             self.owf_source,
         )
         new._set_state(state)
@@ -755,17 +754,12 @@ class MpcCueing:
         constant input)."""
         cfg = self.config
         N, nsub = self.N, self.nsub
-        u = u * self._g_ref
         if cfg.preview:
-            if future is not None:
-                future = future * self._g_ref
-            seq = np.vstack([u[None, :], future]) if future is not None and len(future) else u[None, :]
-            need = N * nsub + 1
-            if seq.shape[0] < need:
-                seq = np.vstack([seq, np.repeat(seq[-1:], need - seq.shape[0], axis=0)])
+            seq = np.vstack([u[None, :], self._continuation(u, future, N * nsub, settle)]) * self._g_ref
             Uint = seq[: N * nsub].reshape(N, nsub, 6).mean(axis=1)
             Uin = seq[nsub : N * nsub + 1 : nsub]
             return Uint, Uin
+        u = u * self._g_ref
         if cfg.reference == "decay":
             return u[None, :] * self._decay_int, u[None, :] * self._decay_in
         U = np.repeat(u[None, :], N, axis=0)
@@ -859,7 +853,15 @@ class MpcCueing:
                 res, plan, why = ch.solve(
                     x, xa[sl], Uint[:, cols], Uin[:, cols], up, bounds[0][d], bounds[1][d], follow=yf
                 )
-            out.append((plan, why, res.time_s + t_joint, res.iterations, ch.amax_of(bounds, d)))
+            out.append(
+                (
+                    plan,
+                    why,
+                    res.time_s + t_joint,
+                    res.iterations,
+                    ch.amax_of(None if bounds is None else bounds[1][d]),
+                )
+            )
         return out
 
     def _joint_bounds(self, xs, u_prevs) -> tuple[np.ndarray, np.ndarray]:
@@ -1226,7 +1228,6 @@ def make_mpc(dt: float, params: str | Path | Mapping | None = None, *, platform:
             raise ConfigError(f"{path}: MPC parameters must be a .toml file with an [mpc] table")
         cfg = load_config(path)
     limits = platform.envelope() if platform is not None else default_limits()
-    owf = None
     if platform is not None and hasattr(platform, "fingerprint"):  # a platform that can be designed for
         # the optimal washout filter sized for this platform (what `washout run --platform NAME
         # --cueing optimal` runs): the fallback and the motion w_follow follows
@@ -1234,13 +1235,12 @@ def make_mpc(dt: float, params: str | Path | Mapping | None = None, *, platform:
         from ..platform_design import resolve_params
 
         design = resolve_params("optimal", None, platform)
-        owf = make_optimal(dt, design)
         return MpcCueing(
             dt,
             cfg,
             limits,
             platform,
-            owf,
+            make_optimal(dt, design),
             f"the optimal washout sized for {getattr(platform, 'name', 'the platform')} ({design})",
         )
     return MpcCueing(dt, cfg, limits, platform)

@@ -332,7 +332,7 @@ class ChannelController:
             lb, ub = self.lb, self.ub
             res = self.solver.solve(f, lo, hi)
         else:
-            ub = np.tile(np.minimum(amax, self.acc_max), len(self.blocks))
+            ub = np.tile(self.amax_of(amax), len(self.blocks))
             lb = -ub
             res = self.solver.solve(f, lo, hi, lb, ub)
         if not res.ok:
@@ -369,10 +369,10 @@ class ChannelController:
         self.plan = None
         return self.track(target), "optimal"
 
-    def amax_of(self, bounds, dofs) -> np.ndarray:
-        """The acceleration bound (nd,) of a solve: the envelope's, or the joint-space one
-        (``bounds[1][dofs]``) where that is tighter."""
-        return self.acc_max if bounds is None else np.minimum(bounds[1][dofs], self.acc_max)
+    def amax_of(self, amax: np.ndarray | None) -> np.ndarray:
+        """The acceleration bound (nd,) of a solve given its joint-space bound ``amax`` (None:
+        none): the envelope's, or the joint-space one where that is tighter."""
+        return self.acc_max if amax is None else np.minimum(amax, self.acc_max)
 
     def track(self, target: np.ndarray) -> np.ndarray:
         """Loop-rate accelerations toward ``target`` within the channel's limits.
