@@ -172,3 +172,22 @@ def test_starting_the_worker_mid_period_hands_over_the_exact_state(monkeypatch):
             if j % m.nsub == 0:
                 assert m._worker.wait_idle(5.0)
     _inside_continuous_never_late(out, m)
+
+
+@pytest.mark.parametrize("lead, settle", [(0, False), (4, False), (0, True)])
+def test_followed_motion_maps_equal_the_filter_simulated(lead, settle):
+    """The followed motion comes from linear maps of the filter's state and input
+    (``OptimalWashout.prediction_maps``); they equal simulating the filter over the horizon."""
+    m = _mpc(**FOLLOW)
+    rng = np.random.default_rng(3)
+    m._owf.run(_random_input(400, 1))  # some state
+    u = rng.normal(size=6) * [1, 1, 1, 0.1, 0.1, 0.1]
+    got = m._follow_targets(u, None, lead, settle)
+    n = lead + m.N * m.nsub
+    Y = m._owf.predict(m._continuation(u, None, n, settle))
+    idx = lead + m.nsub * np.arange(1, m.N + 1) - 1
+    for ch, yc in zip(m.channels, got):
+        d = list(ch.model.dofs)
+        z = np.empty((m.N, 2 * ch.nd))
+        z[:, 0::2], z[:, 1::2] = Y[idx][:, d], Y[idx][:, [6 + k for k in d]]
+        np.testing.assert_allclose(yc, z.reshape(-1), rtol=0, atol=1e-12 * max(1.0, np.abs(z).max()))

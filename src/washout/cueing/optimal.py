@@ -1213,6 +1213,39 @@ class OptimalWashout:
         Y, _ = self._lin.run(U[:, self._in], x0=self._lin.state if state is None else state)
         return Y @ self._ST
 
+    def prediction_maps(self, rows: np.ndarray, profile: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The linear maps of :meth:`predict` at some samples: for the inputs U = profile * u
+        (``profile`` (n, 6), u (6,)) and a start state x, ``predict(U, x)[rows]`` equals
+        ``Mx @ x + Mu @ u``; Mx (len(rows), 18, nstates), Mu (len(rows), 18, 6), ``rows``
+        increasing sample indices below n. From the state-space matrices: the state's powers at
+        the rows only and one forced recursion of six columns, instead of a simulation per unit
+        state and input."""
+        sys = self._lin.sys
+        A, B, C, D = sys.A, sys.B, sys.C, sys.D
+        out = self._ST.T  # (18, noutputs)
+        rows = np.asarray(rows, int)
+        nx = A.shape[0]
+        Mx = np.empty((len(rows), 18, nx))
+        Mu = np.empty((len(rows), 18, 6))
+        sel = np.eye(6)[self._in]  # system inputs from the cueing input
+        X = np.zeros((nx, 6))  # forced state for unit inputs
+        P = np.linalg.matrix_power(A, int(rows[0])) if nx else A
+        r, step_pow, last = 0, None, int(rows[0])
+        for k in range(int(rows[-1]) + 1):
+            E = sel * profile[k][None, :]  # (ninputs, 6): sample k's input for each unit u
+            if k == rows[r]:
+                if r:
+                    d = k - last
+                    if step_pow is None or step_pow[0] != d:
+                        step_pow = (d, np.linalg.matrix_power(A, d))
+                    P = step_pow[1] @ P
+                    last = k
+                Mx[r] = out @ (C @ P)
+                Mu[r] = out @ (C @ X + D @ E)
+                r += 1
+            X = A @ X + B @ E
+        return Mx, Mu
+
     def run(self, U: np.ndarray, t: np.ndarray | None = None) -> CabinTrajectory:
         """Whole trace: U (n, 6) scaled cueing input -> CabinTrajectory (the state is advanced).
 

@@ -813,9 +813,15 @@ class MpcCueing:
         (default: its current state). None when nothing follows it."""
         if not self._follows:
             return None
-        Y = self._owf_predict(u, future, lead + self.N * self.nsub, settle, x0=x0)
-        idx = lead + self.nsub * np.arange(1, self.N + 1) - 1
-        pose, vel = Y[idx, :6], Y[idx, 6:12]
+        if self.config.preview and not settle:
+            Y = self._owf_predict(u, future, lead + self.N * self.nsub, settle, x0=x0)
+            idx = lead + self.nsub * np.arange(1, self.N + 1) - 1
+            pose, vel = Y[idx, :6], Y[idx, 6:12]
+        else:
+            # held or decaying: the prediction is linear in the filter's state and the input
+            Mx, Mu = self._follow_map(lead, settle)
+            Z = (Mx @ (self._owf.state if x0 is None else x0) + Mu @ u).reshape(self.N, 12)
+            pose, vel = Z[:, :6], Z[:, 6:]
         out = []
         for ch in self.channels:
             d = list(ch.model.dofs)
@@ -823,6 +829,23 @@ class MpcCueing:
             yc[:, 0::2], yc[:, 1::2] = pose[:, d], vel[:, d]
             out.append(yc.reshape(-1))
         return out
+
+    def _follow_map(self, lead: int, settle: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The maps (N 12, nx), (N 12, 6) from the filter's state and the input to its predicted
+        pose and velocity at the end of each MPC period (``lead`` loop samples on; held input
+        with ``settle``, else the reference's continuation): the filter's prediction is linear,
+        so it is built once per (lead, settle) (:meth:`OptimalWashout.prediction_maps`), instead
+        of a simulation of the whole horizon at every MPC sample (0.7 ms at 250 Hz)."""
+        key = (lead, settle)
+        maps = self.__dict__.setdefault("_follow_maps", {})
+        if key not in maps:
+            n = lead + self.N * self.nsub
+            rows = lead + self.nsub * np.arange(1, self.N + 1) - 1
+            profile = self._continuation(np.ones(6), None, n, settle)  # linear in u, per axis
+            Mx, Mu = self._owf.prediction_maps(rows, profile)
+            pv = np.r_[0:12]  # pose, then velocity
+            maps[key] = (Mx[:, pv].reshape(-1, Mx.shape[2]), Mu[:, pv].reshape(-1, 6))
+        return maps[key]
 
     def _follow_request(self, u: np.ndarray, lead: int, settle: bool = False):
         """What the worker thread needs to predict the followed motion itself (off the loop):
@@ -1046,6 +1069,8 @@ class MpcCueing:
                 "mpc: preview needs the future of the trace; it cannot run with the live worker"
             )
         if self._worker is None:
+            if self._follows:
+                self._follow_map(self.nsub, False)  # the worker's map, built here (ms), not late
             self._worker = _Worker(self)
             if self._sub == 0 and self._interval is None:
                 self._post_first()
