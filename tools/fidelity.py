@@ -14,7 +14,10 @@ Cueing algorithms: ``none`` (no motion: correlation undefined, RMSE ratio 1 by d
 ``washout run --platform NAME`` runs it; ``--design unsized`` for the placeholder-sized
 defaults), ``tuned`` (needs ``--tuned PLATFORM=params.json``, the file ``washout tune
 --platform PLATFORM`` wrote; platforms without one are skipped) and ``mpc`` (the registry's
-model-predictive cueing with its defaults, sized by the platform's envelope itself).
+model-predictive cueing with its defaults, sized by the platform's envelope itself); ``offline``
+adds the offline optimum (``washout bound``, :mod:`washout.evaluation.bound`: the best motion for
+the flight known in advance, an upper estimate of what any algorithm can reach; ``--offline
+FILE`` for its gains and weights).
 
 Flights: the six library flights (cruise, turn and doublet are among the designs' training
 flights: role ``train``; takeoff, landing and turbulence are held out), a held-out synthetic
@@ -97,6 +100,24 @@ def run_one(tr, plat, platform, cue, args, scaling, ves, tuned):
     """One row: (correlations, RMSE ratios, envelope use, safety samples) or None (skipped)."""
     if cue == "none":
         return [math.nan] * 6, [1.0] * 6, 0.0, 0
+    if cue == "offline":  # the offline optimum: not an algorithm, the flight known in advance
+        from washout.evaluation.bound import offline_optimum
+
+        pipe = Pipeline(tr.dt, None, scaling=scaling, vestibular=ves, platform=platform)
+        prep = pipe.prepare(tr)
+        opt = offline_optimum(prep.u_scaled, prep.trace.dt, pipe.limits, ves, args.offline_config, platform=platform)
+        res = pipe.judge(prep, opt.cabin)
+    else:
+        res = _run_algorithm(tr, plat, platform, cue, args, scaling, ves, tuned)
+        if res is None:
+            return None
+    m = res.metrics.perception
+    cor = [m[a]["correlation"] for a in AXES]
+    return cor, [m[a]["rmse"] for a in AXES], envelope_use(res.cabin, platform.envelope())[0], safety_count(res)
+
+
+def _run_algorithm(tr, plat, platform, cue, args, scaling, ves, tuned):
+    """The chain result of a cueing algorithm (None: skipped, no tuned parameters)."""
     params = args.params
     if cue == "tuned":
         params = tuned.get(plat)
@@ -106,10 +127,7 @@ def run_one(tr, plat, platform, cue, args, scaling, ves, tuned):
     pipe = Pipeline(tr.dt, cue, scaling=scaling, vestibular=ves, platform=platform, params=params)
     if args.settled == "no":
         _force_rest(pipe)
-    res = pipe.run(tr)
-    m = res.metrics.perception
-    cor = [m[a]["correlation"] for a in AXES]
-    return cor, [m[a]["rmse"] for a in AXES], envelope_use(res.cabin, platform.envelope())[0], safety_count(res)
+    return pipe.run(tr)
 
 
 def main(argv=None) -> int:
@@ -129,11 +147,16 @@ def main(argv=None) -> int:
     ap.add_argument("--vestibular", default="telban_cardullo")
     ap.add_argument("--settled", choices=("yes", "no"), default="yes",
                     help="settled start of the cueing (default yes; 'no': from rest at neutral)")
+    ap.add_argument("--offline", metavar="FILE", default=None,
+                    help="[offline] options of the 'offline' row (washout.evaluation.bound; default: its defaults)")
     ap.add_argument("--markdown", metavar="FILE", help="also write the table as Markdown")
     args = ap.parse_args(argv)
     ves = get_model(args.vestibular)
     try:
         scaling = Scaling.load(args.scaling)
+        from washout.evaluation.bound import OfflineConfig, load_config
+
+        args.offline_config = load_config(args.offline) if args.offline else OfflineConfig()
         tuned = {}
         for item in args.tuned:
             plat, sep, path = item.partition("=")

@@ -23,6 +23,8 @@ _LAZY = {
     "make_cueing": (".cueing", "make_cueing"),
     "Metrics": (".evaluation", "Metrics"),
     "evaluate": (".evaluation", "evaluate"),
+    "OfflineConfig": (".evaluation.bound", "OfflineConfig"),
+    "offline_optimum": (".evaluation.bound", "offline_optimum"),
     "CabinState": (".motion", "CabinState"),
     "CabinTrajectory": (".motion", "CabinTrajectory"),
     "VestibularModel": (".perception", "VestibularModel"),
@@ -64,6 +66,8 @@ __all__ = [
     "ChainResult",
     "Metrics",
     "evaluate",
+    "OfflineConfig",
+    "offline_optimum",
     "WashoutError",
     "TraceError",
     "ConfigError",
@@ -75,6 +79,7 @@ __all__ = [
 if TYPE_CHECKING:  # pragma: no cover
     from .cueing import ClassicalConfig, ClassicalWashout, make_cueing
     from .evaluation import Metrics, evaluate
+    from .evaluation.bound import OfflineConfig, offline_optimum
     from .motion import CabinState, CabinTrajectory
     from .perception import VestibularModel, get_model, telban_cardullo
     from .pipeline import ChainResult, Pipeline, run_chain

@@ -246,10 +246,21 @@ class Pipeline:
         """Push a whole trace through the chain (the cueing starts settled on the first sample)."""
         cueing = self.cueing
         prep = self.prepare(trace)
+        u = prep.u_scaled
+        cueing.reset(u[0])  # settled start (INTERFACES item 2)
+        return self.judge(prep, cueing.run(u, prep.trace.t))
+
+    def judge(self, prep: PreparedInput, cabin: CabinTrajectory) -> ChainResult:
+        """The rest of the chain for a commanded cabin motion: the platform, perception, metrics.
+
+        :meth:`run` calls it with its cueing algorithm's motion; an offline analysis (e.g.
+        :func:`washout.evaluation.bound.offline_optimum`) passes its own motion, at the samples
+        of ``prep.trace``, and is judged exactly as an algorithm is.
+        """
         trace, u, sensed_ac = prep.trace, prep.u_scaled, prep.sensed_aircraft
         t = trace.t
-        cueing.reset(u[0])  # settled start (INTERFACES item 2)
-        cabin = cueing.run(u, t)
+        if cabin.n != trace.n:
+            raise ConfigError(f"judge: the cabin motion has {cabin.n} samples, the trace {trace.n}")
         prun = None
         achieved = cabin
         if self.platform is not None:

@@ -20,6 +20,7 @@ from ..errors import WashoutError
 #: sub-command modules, in the order ``washout --help`` lists them
 COMMAND_MODULES = (
     "run",
+    "bound",
     "compare",
     "scenario",
     "trace",

@@ -1,6 +1,8 @@
 """Evaluation: perception metrics of a run, the paper's objective (and, later, the OMCT).
 
 - :mod:`.metrics`: per-axis perception scores, per-DoF platform usage, the paper's eq. 19.
+- :mod:`.bound`: the offline optimum, the best cabin motion for a flight known in advance
+  (``washout bound``; imported on its own: ``from washout.evaluation.bound import ...``).
 """
 
 from __future__ import annotations

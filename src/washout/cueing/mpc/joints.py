@@ -43,6 +43,44 @@ H_POSE = 1e-4
 H_TIME = 0.02
 
 
+def linearise_many(
+    platform: Any, poses: np.ndarray, vels: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Actuator Jacobians and velocity-product terms at many poses, in one inverse-kinematics call.
+
+    Parameters
+    ----------
+    platform : Platform
+        Provides ``inverse(pose) -> (q, status)`` for poses (n, 6).
+    poses, vels : ndarray, shape (m, 6)
+        Cabin poses (m, rad) and their rates (m/s, rad/s).
+
+    Returns
+    -------
+    J : ndarray, shape (m, 6, 6)
+        dq/dpose by central differences (step ``H_POSE``).
+    c : ndarray, shape (m, 6)
+        (d^2 q / dpose^2)[v, v] by the second difference along the rate (step ``H_TIME``).
+    ok : ndarray of bool, shape (m,)
+        False where the inverse kinematics has no solution near the pose (J, c then zero).
+    """
+    h, tau = H_POSE, H_TIME
+    m = poses.shape[0]
+    P = np.repeat(poses[:, None, :], 15, axis=1)
+    for j in range(6):
+        P[:, 1 + j, j] += h
+        P[:, 7 + j, j] -= h
+    P[:, 13] += vels * tau
+    P[:, 14] -= vels * tau
+    q, status = platform.inverse(P.reshape(-1, 6))
+    q = np.asarray(q, float).reshape(m, 15, -1)
+    ok = np.all(np.asarray(status).reshape(m, 15) == 0, axis=1) & np.all(np.isfinite(q), axis=(1, 2))
+    q = np.where(ok[:, None, None], q, 0.0)
+    J = np.transpose(q[:, 1:7] - q[:, 7:13], (0, 2, 1)) / (2.0 * h)
+    c = (q[:, 13] + q[:, 14] - 2.0 * q[:, 0]) / (tau * tau)
+    return J, c, ok
+
+
 class JointLimiter:
     """Per-DoF velocity and acceleration bounds from the actuator limits (module docstring).
 
@@ -83,23 +121,8 @@ class JointLimiter:
     def linearise(self, pose: np.ndarray, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """J = dq/dpose (6, 6) and the velocity-product term c (6,) at ``pose`` moving at ``vel``;
         None where the inverse kinematics has no solution near the pose."""
-        h, tau = H_POSE, H_TIME
-        P = np.empty((15, 6))
-        P[0] = pose
-        for j in range(6):
-            P[1 + j] = pose
-            P[1 + j, j] += h
-            P[7 + j] = pose
-            P[7 + j, j] -= h
-        P[13] = pose + vel * tau
-        P[14] = pose - vel * tau
-        q, status = self.platform.inverse(P)
-        q = np.asarray(q, float)
-        if np.any(np.asarray(status) != 0) or not np.all(np.isfinite(q)):
-            return None
-        J = (q[1:7] - q[7:13]).T / (2.0 * h)
-        c = (q[13] + q[14] - 2.0 * q[0]) / (tau * tau)
-        return J, c
+        J, c, ok = linearise_many(self.platform, np.asarray(pose, float)[None], np.asarray(vel, float)[None])
+        return (J[0], c[0]) if ok[0] else None
 
     def bounds(
         self, pose: np.ndarray, vel: np.ndarray, demand_v: np.ndarray, demand_a: np.ndarray
