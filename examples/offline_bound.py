@@ -6,11 +6,13 @@ does not. Both are judged by the same chain (Pipeline.judge), through the IRB 76
 Run: python examples/offline_bound.py [OUT_DIR]
 """
 import sys
+from pathlib import Path
 
 from washout import OfflineConfig, Pipeline, make_trace, offline_optimum
 from washout.cueing.platform_design import resolve_params
 from washout.platform import get_platform
 
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/offline_bound")
 trace = make_trace("pitch_doublet")  # synthetic, 20 s at 100 Hz
 robot = get_platform("irb7600")
 
@@ -32,3 +34,9 @@ for ax in ("fx", "fy", "fz", "p", "q", "r"):
         print(f"{ax:5s} {a['correlation']:+6.2f} {a['rmse']:8.4f} {b['correlation']:+7.2f} {b['rmse']:8.4f}")
 print(f"offline optimum: {best.iterations} programmes, solver {best.status}; "
       f"{bound.platform_run.safety.summary()}")
+
+from washout.report.figures import plot_perception  # noqa: E402
+
+plot_perception(bound, out / "offline_perception.png", title="pitch doublet, offline optimum")
+plot_perception(algo, out / "optimal_perception.png", title="pitch doublet, optimal washout")
+print(f"figures: {out}/")

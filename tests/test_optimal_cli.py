@@ -47,6 +47,15 @@ def test_design_errors_are_one_line_exit_2(tmp_path, capsys):
     assert err.count("\n") == 0 and "q_ww" in err and "w.toml" in err
     assert main(["design", "optimal", "--dt", "-1", "--out", str(tmp_path / "o.json")]) == 2
     assert "--dt" in capsys.readouterr().err
+    # --scaling sizes a platform design: without --platform it would be ignored, so refused
+    assert main(["design", "optimal", "--scaling", "paper", "--out", str(tmp_path / "o.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--scaling" in err and "--platform" in err
+    bad = tmp_path / "s.toml"
+    bad.write_text("[scaling]\nfx = {kind = 'quartic'}\n")
+    assert main(["design", "optimal", "--platform", "irb7600", "--scaling", str(bad),
+                 "--out", str(tmp_path / "o.json")]) == 2
+    assert capsys.readouterr().err.strip().count("\n") == 0
     assert not (tmp_path / "o.json").exists()
 
 

@@ -78,6 +78,14 @@ def register(sub) -> None:
         metavar="FILE",
         help="file to write: owf.json (optimal) or classical.toml (classical)",
     )
+    p.add_argument(
+        "--scaling",
+        metavar="PRESET|FILE",
+        default=None,
+        help="with --platform: size for this scaling of the cueing input ('default', 'paper', "
+        "'none' or a TOML file with a [scaling] table; default 'default'); run the design "
+        "with the same --scaling",
+    )
     p.add_argument("--plot", metavar="DIR", help="also write Bode figures of every W_ij into DIR")
     p.add_argument(
         "--no-tradeoff",
@@ -101,6 +109,10 @@ def main(args: argparse.Namespace) -> int:
 
     if not (args.dt > 0):
         raise ConfigError(f"--dt must be a positive number of seconds, got {args.dt}")
+    if args.scaling is not None and not args.platform:
+        raise ConfigError("--scaling is for --platform sizing (the design without a platform does not depend on it)")
+    if args.scaling is not None:
+        _scaling(args)  # a bad preset or file: one line before any work
     from ..io import check_output
 
     files_in = [args.params] + [
@@ -212,6 +224,7 @@ def _platform_optimal(args, cfg, *, input_model: bool):
         target=args.target,
         input_model=input_model,
         tradeoff=not args.no_tradeoff,
+        scaling=_scaling(args),
     )
     im = steps["input_model"]
     if im is not None:
@@ -239,6 +252,13 @@ def _platform_optimal(args, cfg, *, input_model: bool):
     return sized, steps
 
 
+def _scaling(args):
+    """The scaling ``--scaling`` names (None: the default scaling)."""
+    from ..scaling import Scaling
+
+    return None if args.scaling is None else Scaling.load(args.scaling)
+
+
 def _print_use(args, sized) -> None:
     """The sizing's factors and each channel's envelope use against the target."""
     print(
@@ -263,7 +283,7 @@ def _size(args, algorithm: str, cfg):
         args.scenarios = list(TRAINING)
     traces = training_traces(args.scenarios)
     fn = size_optimal if algorithm == "optimal" else size_classical
-    sized = fn(env, traces, cfg, target=args.target)
+    sized = fn(env, traces, cfg, target=args.target, scaling=_scaling(args))
     _print_use(args, sized)
     return sized
 

@@ -477,23 +477,25 @@ def platform_optimal(
     target: float = 0.75,
     input_model: bool = True,
     tradeoff: bool = True,
+    scaling=None,
 ) -> tuple[SizingResult, dict]:
     """The optimal washout designed for a platform on training flights: the input model
     (:func:`choose_input_model`), the tilt trade-off (:func:`choose_tilt_tradeoff`), then the
-    sizing with the heave gain (:func:`size_optimal_heave`). Returns the sized result and what
-    each step chose (``input_model``, ``tilt_tradeoff_choice``, ``heave_gain_choice``)."""
+    sizing with the heave gain (:func:`size_optimal_heave`), all with the cueing input scaled by
+    ``scaling`` (default: the default scaling). Returns the sized result and what each step
+    chose (``input_model``, ``tilt_tradeoff_choice``, ``heave_gain_choice``)."""
     from .optimal import OWFConfig
 
     traces = _check(traces, target)
     cfg = config if config is not None else OWFConfig()
     info: dict = {"input_model": None, "tilt_tradeoff_choice": None}
     if input_model:
-        cfg, info["input_model"] = choose_input_model(env, traces, cfg)
+        cfg, info["input_model"] = choose_input_model(env, traces, cfg, scaling=scaling)
     if tradeoff:
-        choice = choose_tilt_tradeoff(env, traces, cfg)
+        choice = choose_tilt_tradeoff(env, traces, cfg, scaling=scaling)
         cfg = apply_tradeoff(cfg, choice)
         info["tilt_tradeoff_choice"] = choice.to_dict()
-    sized, info["heave_gain_choice"] = size_optimal_heave(env, traces, cfg, target=target)
+    sized, info["heave_gain_choice"] = size_optimal_heave(env, traces, cfg, target=target, scaling=scaling)
     return sized, info
 
 

@@ -17,25 +17,31 @@ scaled input itself; below 1: a deliberately weaker cue). With ``free_offset`` e
 gets a free constant ``b_c``: a sustained offset then costs nothing, which is what the
 correlation ignores too.
 
-The cabin's specific force includes gravity exactly as :func:`washout.perception.simulator.
-sense_cabin` has it: f - f_rest = a + g (sin theta, -sin phi cos theta, 1 - cos phi cos theta)
-(small-angle rotation of the linear acceleration). The gravity term is not linear in the tilt;
-it is linearised about the previous solution and the programme solved again
-(``iterations`` times: sequential convex programming), so the tilt's g (1 - cos) loss of |f_z|,
-which decides the heave axis of a tilt-coordinated flight, is in the model. The accelerations
-are piecewise linear between the steps (``step``, default 0.05 s), so position, rate and
-acceleration at the trace's own samples follow exactly; the result is then judged like any
-algorithm's output, by the exact perception of the achieved motion.
+The head's motion is modelled as :func:`washout.perception.simulator.sense_cabin` computes it:
+specific force f = R^T (a - g) with R the cabin's orientation, and body rates from the Euler
+angles and their rates. Neither is linear in the angles (the tilt's g (1 - cos theta) loss of
+|f_z|, which decides the heave axis of a tilt-coordinated flight; the rotation of the linear
+acceleration into the cabin's axes); both are linearised about the previous solution and the
+programme solved again (``iterations`` times: sequential convex programming, with a proximal
+term on the change of the angles so that the sequence settles). The accelerations are piecewise
+linear between the steps (``step``, default 0.05 s), so position, rate and acceleration at the
+trace's own samples follow exactly; a small cost on the change of acceleration between steps
+keeps the programme from a two-step zig-zag the canal models would feel between the steps it
+sees (with it, the programme's sensed signals and the exact perception of the returned motion
+agree to better than 1 % of the signal; test). The result is then judged like any algorithm's
+output, by the exact perception of the achieved motion.
 
-The result is an *upper estimate* of fidelity, not a proof: the programme is convex in every
-iteration, but the gravity term makes the whole problem non-convex (a local optimum), it has the
-envelope's per-DoF box and, unless ``joint_constraints``, not the actuator limits of the
-platform (the safety filter then counts what the platform could not follow), and it optimises threshold-normalised squared
-error, not the correlation itself (``gain`` and ``w`` trace the trade-off).
+The result is an *upper estimate* of fidelity, not a proof: every programme is convex, but the
+whole problem is not (a local optimum); it has the envelope's per-DoF box and, unless
+``joint_constraints``, not the actuator limits of the platform (the safety filter then counts
+what the platform could not follow); and it optimises the threshold-normalised squared error,
+not the correlation itself (``gain`` and ``weights`` trace the trade-off).
 
 Solver: Clarabel (sparse interior point). The programme has about 40 variables per step (60
 thousand for the 75 s takeoff at the default 0.05 s step) and a banded structure; Clarabel
-solves it in about 20 interior-point iterations, 2-10 s per programme on one core. Measured
+solves it in about 20 interior-point iterations: 3 s per programme for 30 s of flight, 25-35 s
+for the 75-120 s library flights (one core of a 2-core machine; six programmes, 150-230 s, per
+flight; the programme building is 1 % of it, measured with cProfile). Measured
 alternatives: OSQP (sparse ADMM) stopped at its 200,000-iteration limit at 1e-7 on the takeoff
 (the many dynamics equalities make ADMM slow); the dense active-set solver the MPC uses (DAQP)
 would factor a 60,000-square Hessian. A step of 0.1 s is too coarse for the canal model's
