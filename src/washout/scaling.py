@@ -387,13 +387,9 @@ class Scaling:
             raise ConfigError(
                 f"scaling must be one of {', '.join(PRESETS)} or a .toml file, got {str(spec)!r}"
             )
-        from .io import read_toml_table
+        from .io import read_config
 
-        data = read_toml_table(path, "scaling", "scaling file")
-        try:
-            return cls.from_dict(data)
-        except ConfigError as exc:
-            raise ConfigError(f"{path}: {exc}") from None
+        return read_config(path, "scaling", "scaling file", cls.from_dict)
 
     def to_dict(self) -> dict:
         d = {"enabled": self.enabled}

@@ -110,7 +110,9 @@ def main(args: argparse.Namespace) -> int:
     if not (args.dt > 0):
         raise ConfigError(f"--dt must be a positive number of seconds, got {args.dt}")
     if args.scaling is not None and not args.platform:
-        raise ConfigError("--scaling is for --platform sizing (the design without a platform does not depend on it)")
+        raise ConfigError(
+            "--scaling is for --platform sizing (the design without a platform does not depend on it)"
+        )
     if args.scaling is not None:
         _scaling(args)  # a bad preset or file: one line before any work
     from ..io import check_output

@@ -387,14 +387,9 @@ class OWFConfig:
 
 def load_config(path: str | Path, base: OWFConfig | None = None) -> OWFConfig:
     """Read OWF weights from a TOML file (an ``[optimal]`` table, or the keys at top level)."""
-    from ..io import read_toml_table
+    from ..io import read_config
 
-    path = Path(path)
-    data = read_toml_table(path, "optimal", "OWF weights file")
-    try:
-        return OWFConfig.from_dict(data, base)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return read_config(path, "optimal", "OWF weights file", lambda d: OWFConfig.from_dict(d, base))
 
 
 # ====================================================================== LQR

@@ -65,7 +65,7 @@ from ..motion import CabinTrajectory
 from ..perception.vestibular import AXES, VestibularModel
 from ..platform.limits import PlatformLimits
 from ..units import G_MPS2
-from ..validation import boolean, check, int_, num, validated
+from ..validation import boolean, check, check_keys, int_, num, validated
 
 
 def _per_axis(value: Any, where: str) -> tuple:
@@ -140,13 +140,8 @@ class OfflineConfig:
     @classmethod
     def from_dict(cls, d: Mapping, base: OfflineConfig | None = None) -> OfflineConfig:
         """Override ``base`` (default: the defaults) with a mapping; unknown keys are errors."""
-        if not isinstance(d, Mapping):
-            raise ConfigError(f"offline configuration must be a table, got {d!r}")
-        names = [f.name for f in fields(cls)]
-        unknown = set(d) - set(names)
-        if unknown:
-            raise ConfigError(f"unknown offline key(s) {sorted(unknown)}; allowed: {names}")
-        return replace(base if base is not None else cls(), **dict(d))
+        keys = check_keys(d, [f.name for f in fields(cls)], "offline")
+        return replace(base if base is not None else cls(), **keys)
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
@@ -154,14 +149,9 @@ class OfflineConfig:
 
 def load_config(path: str | Path) -> OfflineConfig:
     """Read an ``[offline]`` table (or the same keys at top level) from a TOML file."""
-    from ..io import read_toml_table
+    from ..io import read_config
 
-    path = Path(path)
-    data = read_toml_table(path, "offline", "offline-optimum parameter file")
-    try:
-        return OfflineConfig.from_dict(data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return read_config(path, "offline", "offline-optimum parameter file", OfflineConfig.from_dict)
 
 
 #: weight of the acceleration-difference (jerk) term, relative to the fx error weight
@@ -457,6 +447,13 @@ def offline_optimum(
                 terms.append((cols, coefs))
             return terms
 
+        def add_input(r, k, coef):
+            """Add -coef . U_k to rows r (coef (6,): a row of B, G or D)."""
+            for j, (cols, coefs) in enumerate(u_terms(k)):
+                if coef[j] != 0.0:
+                    for c_, v_ in zip(cols, coefs):
+                        add(r, c_, -coef[j] * v_)
+
         # S+ = A S + B U ; the first state settled on U_0: S_0 = G U_0
         Ks = np.arange(m - 1)
         for i in range(ns):
@@ -466,18 +463,12 @@ def offline_optimum(
             for j in range(ns):
                 if A[i, j] != 0.0:
                     add(r, idx(oS, ns, Ks, j), -A[i, j])
-            for j, (cols, coefs) in enumerate(u_terms(Ks)):
-                if B[i, j] != 0.0:
-                    for c_, v_ in zip(cols, coefs):
-                        add(r, c_, -B[i, j] * v_)
+            add_input(r, Ks, B[i])
         k0 = np.array([0])
         for i in range(ns):
             r = eq_rows(1, [const[0] @ x0_gain[i]])
             add(r, [idx(oS, ns, 0, i)], [1.0])
-            for j, (cols, coefs) in enumerate(u_terms(k0)):
-                if x0_gain[i, j] != 0.0:
-                    for c_, v_ in zip(cols, coefs):
-                        add(r, c_, -x0_gain[i, j] * v_)
+            add_input(r, k0, x0_gain[i])
         # Y = C S + D U
         Ky = np.arange(m)
         for i in range(6):
@@ -486,10 +477,7 @@ def offline_optimum(
             for j in range(ns):
                 if C[i, j] != 0.0:
                     add(r, idx(oS, ns, Ky, j), -C[i, j])
-            for j, (cols, coefs) in enumerate(u_terms(Ky)):
-                if D[i, j] != 0.0:
-                    for c_, v_ in zip(cols, coefs):
-                        add(r, c_, -D[i, j] * v_)
+            add_input(r, Ky, D[i])
         Aeq = sparse.csc_matrix(
             (np.concatenate(vv), (np.concatenate(rr), np.concatenate(cc))), shape=(row[0], nv)
         )

@@ -41,7 +41,9 @@ final path (the caller must write it atomically, e.g. with ``atomic_path``).
 Reading user files (``washout.io.files``, ``washout.io.csv``, ``washout.io.logs``)
 ----------------------------------------------------------------------------------
 ``check_input(path, error)`` (a directory is "is a directory", not "no such file"),
-``read_user_text(path, error, missing)``, ``read_toml_table(path, table, what)``.
+``read_user_text(path, error, missing)``, ``read_toml_table(path, table, what)``,
+``read_config(path, table, what, parse)`` (the table's keys through ``parse``, errors prefixed
+with the file's name).
 
 ``read_table(path, columns=None, delimiter=",", comment="", required=(), error=TraceError)``
 -> :class:`Table` (``header``, ``columns``, ``data`` (n, k) float64 all finite, ``line(row)``
@@ -62,6 +64,7 @@ from .files import (
     check_input,
     check_output,
     json_safe,
+    read_config,
     read_toml_table,
     read_user_text,
     same_file,
@@ -84,6 +87,7 @@ __all__ = [
     "check_input",
     "check_output",
     "json_safe",
+    "read_config",
     "read_toml_table",
     "read_user_text",
     "same_file",

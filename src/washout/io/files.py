@@ -12,8 +12,9 @@ import json
 import math
 import os
 import stat
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -300,6 +301,28 @@ def read_user_text(
         return path.read_text(encoding=encoding)
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"{path}: cannot be read ({exc})") from None
+
+
+def read_config(path: str | Path, table: str, what: str, parse: Callable[[dict], Any]) -> Any:
+    """A configuration object from a TOML file's ``[table]``: ``parse(keys)``, every error of
+    the file or of its values as one line that starts with the file's name.
+
+    Parameters
+    ----------
+    path, table, what
+        As :func:`read_toml_table`.
+    parse : callable
+        Makes the configuration from the table's keys (e.g. ``OWFConfig.from_dict``); raises
+        :class:`washout.errors.ConfigError` on a bad value.
+    """
+    from ..errors import ConfigError
+
+    path = Path(path)
+    data = read_toml_table(path, table, what)
+    try:
+        return parse(data)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 def read_toml_table(path: str | Path, table: str, what: str) -> dict:

@@ -283,14 +283,9 @@ def _thaw(v):
 
 def load_config(path: str | Path) -> TuneConfig:
     """Read a tuning configuration from TOML (a ``[tune]`` table, or the keys at top level)."""
-    from ..io import read_toml_table
+    from ..io import read_config
 
-    path = Path(path)
-    data = read_toml_table(path, "tune", "tuning configuration file")
-    try:
-        return TuneConfig.from_dict(data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return read_config(path, "tune", "tuning configuration file", TuneConfig.from_dict)
 
 
 def versions() -> dict:

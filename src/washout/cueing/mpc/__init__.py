@@ -351,14 +351,9 @@ def default_blocks(N: int) -> tuple:
 
 def load_config(path: str | Path, base: MPCConfig | None = None) -> MPCConfig:
     """Read an ``[mpc]`` table (or the same keys at top level) from a TOML file."""
-    from ...io import read_toml_table
+    from ...io import read_config
 
-    path = Path(path)
-    data = read_toml_table(path, "mpc", "MPC parameter file")
-    try:
-        return MPCConfig.from_dict(data, base)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return read_config(path, "mpc", "MPC parameter file", lambda d: MPCConfig.from_dict(d, base))
 
 
 def with_preview(params: str | Path | Mapping | None) -> dict:
