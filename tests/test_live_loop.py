@@ -304,7 +304,9 @@ def test_udp_sink_hexapod_and_null_sink(tmp_path):
                        options=LiveOptions(duration_s=0.8, fade_s=0.1))
     s = ses.run()
     assert s["sink"].startswith("null") and s["cycles"] >= 60
-    assert 70.0 <= s["cycles"] / s["duration_s"] <= 101.0  # the asked rate, whatever the park took
+    # the asked rate, whatever the park took: N cycles span N - 1 periods (61 cycles in 0.604 s
+    # is 99.4 Hz, not 101)
+    assert 70.0 <= (s["cycles"] - 1) / s["duration_s"] <= 101.0
 
 
 def test_command_guard_refuses_limit_breaking_commands():
