@@ -39,8 +39,8 @@ not the correlation itself (``gain`` and ``weights`` trace the trade-off).
 
 Solver: Clarabel (sparse interior point). The programme has about 40 variables per step (60
 thousand for the 75 s takeoff at the default 0.05 s step) and a banded structure; Clarabel
-solves it in about 20 interior-point iterations: 3 s per programme for 30 s of flight, 25-35 s
-for the 75-120 s library flights (one core of a 2-core machine; six programmes, 150-230 s, per
+solves it in about 20 interior-point iterations: 3 s per programme for 30 s of flight, 25-70 s
+for the 75-120 s library flights (one core of a 2-core machine; six programmes, 140-440 s, per
 flight; the programme building is 1 % of it, measured with cProfile). Measured
 alternatives: OSQP (sparse ADMM) stopped at its 200,000-iteration limit at 1e-7 on the takeoff
 (the many dynamics equalities make ADMM slow); the dense active-set solver the MPC uses (DAQP)
