@@ -133,3 +133,33 @@ def test_tilt_tradeoff_is_chosen_on_the_training_flights_and_reported():
     assert ch.table["sway_roll"][0]["flights"] == 0 and ch.multiplier["sway_roll"] == 1.0  # no roll in it
     cfg = apply_tradeoff(OWFConfig(), ch)
     assert cfg.surge_pitch.q_w == pytest.approx(OWFConfig().surge_pitch.q_w * ch.multiplier["surge_pitch"])
+
+
+def test_design_for_another_scaling_is_sized_for_it(tmp_path, capsys):
+    """``washout design ... --scaling FILE`` sizes for that input scaling: run with it, the design
+    uses the envelope up to the target, where the default-scaling design uses less."""
+    import tomllib
+
+    from washout.cueing import cueing_input
+    from washout.platform import get_platform
+    from washout.scaling import Scaling
+
+    weak = tmp_path / "weak.toml"
+    weak.write_text('[scaling]\npreset = "default"\nfx = {kind = "linear", gain = 0.125, limit = 3.0}\n')
+    files = {}
+    for name, extra in (("default", []), ("weak", ["--scaling", str(weak)])):
+        files[name] = tmp_path / f"classical_{name}.toml"
+        assert main(["design", "classical", "--platform", "hexapod", "--scenarios", "surge_step",
+                     "--out", str(files[name]), *extra]) == 0
+    capsys.readouterr()
+    tr = make_trace("surge_step")
+    env = get_platform("hexapod").envelope()
+    U = Scaling.load(str(weak))(cueing_input(tr.f, tr.w))
+    use = {}
+    for name, path in files.items():
+        cfg = tomllib.loads(path.read_text())["classical"]
+        cue = make_cueing("classical", tr.dt, params={"classical": cfg})
+        cue.reset(U[0])
+        use[name] = envelope_use(cue.run(U, tr.t), env)[0]
+    assert use["weak"] == pytest.approx(0.75, abs=0.05)
+    assert use["default"] < use["weak"] - 0.05
