@@ -60,7 +60,6 @@ import numpy as np
 from scipy import sparse
 
 from ..errors import ConfigError
-from ..lti import block_diag_ss, discretize
 from ..motion import CabinTrajectory
 from ..perception.vestibular import AXES, VestibularModel
 from ..platform.limits import PlatformLimits
@@ -90,10 +89,6 @@ def _per_axis(value: Any, where: str) -> tuple:
             raise ConfigError(f"{where} {ax} must be a finite number >= 0, got {v!r}")
         vals.append(float(v))
     return tuple(vals)
-
-
-def _bool(v: Any, where: str) -> bool:
-    return boolean(v, where)
 
 
 @dataclass(frozen=True)
@@ -132,9 +127,9 @@ class OfflineConfig:
     gain: tuple = field(default=(1.0,) * 6, metadata=check(_per_axis))
     weights: tuple = field(default=(1.0,) * 6, metadata=check(_per_axis))
     margin: float = field(default=0.95, metadata=num(positive=True, hi=1.0))
-    free_offset: bool = field(default=False, metadata=check(_bool))
+    free_offset: bool = field(default=False, metadata=check(boolean))
     iterations: int = field(default=6, metadata=int_(lo=1, hi=50))
-    joint_constraints: bool = field(default=False, metadata=check(_bool))
+    joint_constraints: bool = field(default=False, metadata=check(boolean))
     joint_margin: float = field(default=0.1, metadata=num(nonnegative=True, hi=0.9))
 
     @classmethod
@@ -310,16 +305,12 @@ def offline_optimum(
     ub = np.column_stack([np.interp(tb, t_in, u[:, j]) for j in range(6)])
 
     # the vestibular model at the programme's step: x+ = A x + B U, y = C x + D U (block diagonal)
-    sysd = block_diag_ss([discretize(vestibular.tf(a), step) for a in AXES])
-    A, B, C, D = sysd.A, sysd.B, sysd.C, sysd.D
+    stage = vestibular.stage(step)
+    A, B, C, D = stage.sys.A, stage.sys.B, stage.sys.C, stage.sys.D
     ns = A.shape[0]
     x0_gain = np.linalg.solve(np.eye(ns) - A, B)  # settled state per unit constant input
     # the reference: the scaled input's sensed deviation, settled on its first sample
-    ref = np.empty((m, 6))
-    x = x0_gain @ ub[0]
-    for k in range(m):
-        ref[k] = C @ x + D @ ub[k]
-        x = A @ x + B @ ub[k]
+    ref = stage.run(ub, stage.steady_state(ub[0]))[0]
 
     # variable layout: P (m, 6), V (m, 6), Acc (m, 6), S (m, ns), Y (m, 6), b (6)
     nP = nV = nA = nY = 6 * m
@@ -344,7 +335,7 @@ def offline_optimum(
     eps = 1e-6 * float(np.min(wc[wc > 0]))
     Pdiag = np.zeros(nv)
     q = np.zeros(nv)
-    rows_y = np.array([idx(oY, 6, k, j) for k in range(m) for j in range(6)])
+    rows_y = oY + np.arange(nY)
     Pdiag[rows_y] = np.tile(wc, m)
     Pdiag[oA : oA + nA] = eps
     q[rows_y] = -np.tile(wc, m) * (kap * ref).ravel()
@@ -374,16 +365,16 @@ def offline_optimum(
     Dk = sparse.diags([np.ones(m - 1), -np.ones(m - 1)], [1, 0], shape=(m - 1, m))
     Djerk = sparse.kron(Dk, sparse.eye(6))
     Pjerk = wj * (Djerk.T @ Djerk)
-    Pfull = Pfull.tocsc() + sparse.block_diag(
+    Pfull = Pfull + sparse.block_diag(
         [sparse.csc_matrix((oA, oA)), Pjerk, sparse.csc_matrix((nv - oA - nA, nv - oA - nA))], format="csc"
     )
-    Pmat = 2.0 * sparse.triu(Pfull.tocsc(), format="csc")
+    Pmat = 2.0 * sparse.triu(Pfull, format="csc")
     q = 2.0 * q
     # proximal term of the later programmes: PROX_WEIGHT x the fx weight x g^2 on the change of
     # the Euler angles from the previous solution (damps the sequential linearisation; zero at
     # its fixed point, so the converged motion is the same)
     rho = PROX_WEIGHT * float(np.max(wc[:3])) * g * g
-    ang_cols = np.array([idx(oP, 6, k, j) for k in range(m) for j in (3, 4, 5)])
+    ang_cols = (oP + 6 * np.arange(m)[:, None] + np.arange(3, 6)).ravel()
     Pprox = sparse.csc_matrix((np.full(ang_cols.size, 2.0 * rho), (ang_cols, ang_cols)), shape=(nv, nv))
 
     def constraints(lin: tuple) -> tuple[Any, np.ndarray]:
@@ -397,9 +388,9 @@ def offline_optimum(
 
         def add(r, c, v):
             r, c, v = np.broadcast_arrays(np.asarray(r, int), np.asarray(c, int), np.asarray(v, float))
-            rr.append(np.asarray(r, int).ravel())
-            cc.append(np.asarray(c, int).ravel())
-            vv.append(np.asarray(v, float).ravel())
+            rr.append(r.ravel())
+            cc.append(c.ravel())
+            vv.append(v.ravel())
 
         def eq_rows(count, rhs):
             r0 = row[0]
@@ -535,8 +526,6 @@ def offline_optimum(
     acc_prev = np.zeros((m, 6))
     for it in range(cfg.iterations):
         Aeq, beq = constraints(_head_linear(pose_prev, vel_prev, acc_prev, g))
-        blocks = [Aeq, E, -E]
-        hs = [beq, box_hi, -box_lo]
         P_use, q_use = Pmat, q
         if it > 0:
             P_use = Pmat + Pprox
@@ -570,8 +559,8 @@ def offline_optimum(
             P_use = sparse.block_diag([P_use, sparse.csc_matrix((2 * nj, 2 * nj))], format="csc")
             q_use = np.concatenate([q_use, np.zeros(2 * nj)])
         else:
-            Amat = sparse.vstack(blocks, format="csc")
-            bvec = np.concatenate(hs)
+            Amat = sparse.vstack([Aeq, E, -E], format="csc")
+            bvec = np.concatenate([beq, box_hi, -box_lo])
             neq = Aeq.shape[0]
         cones = [clarabel.ZeroConeT(neq), clarabel.NonnegativeConeT(Amat.shape[0] - neq)]
         res = clarabel.DefaultSolver(P_use, q_use, Amat, bvec, cones, settings).solve()
@@ -584,19 +573,14 @@ def offline_optimum(
         pose_prev = sol[oP : oP + nP].reshape(m, 6)
         vel_prev = sol[oV : oV + nV].reshape(m, 6)
         acc_prev = sol[oA : oA + nA].reshape(m, 6)
-        new = pose_prev[:, 3:]
-        change = float(np.max(np.abs(new - ang)))
-        ang = new
+        change = float(np.max(np.abs(pose_prev[:, 3:] - ang)))
+        ang = pose_prev[:, 3:]
         if change < 1e-6:
             break
     assert sol is not None
-    Pm = sol[oP : oP + nP].reshape(m, 6)
-    Vm = sol[oV : oV + nV].reshape(m, 6)
-    Am = sol[oA : oA + nA].reshape(m, 6)
-    Ym = sol[oY : oY + nY].reshape(m, 6)
     return OfflineOptimum(
-        cabin=_resample(Pm, Vm, Am, step, t_in, hmin / margin, hmax / margin),
-        sensed=Ym,
+        cabin=_resample(pose_prev, vel_prev, acc_prev, step, t_in, hmin / margin, hmax / margin),
+        sensed=sol[oY : oY + nY].reshape(m, 6),
         reference=ref,
         step=float(step),
         iterations=done,
