@@ -49,13 +49,28 @@ def _trace(u, dt):
 
 def test_sustained_surge_is_held_by_the_analytic_tilt():
     dt, n, fx = 0.01, 1001, 0.5
-    opt = offline_optimum(_u(n, fx=fx), dt, WIDE, VES)
+    opt = offline_optimum(_u(n, fx=fx), dt, WIDE, VES, OfflineConfig(end="rest"))
     th = opt.cabin.pose[:, 4]
     assert np.max(np.abs(th - math.asin(fx / G_MPS2))) < 2e-3
     assert np.max(np.abs(opt.cabin.pose[:, 0])) < 0.05  # no surge travel needed
     # starts and ends at rest
     for k in (0, -1):
         assert np.max(np.abs(opt.cabin.vel[k])) < 1e-6 and np.max(np.abs(opt.cabin.acc[k])) < 1e-6
+
+
+def test_ends_at_rest_at_neutral_by_default():
+    """A flight that ends in a sustained surge: by default the cabin is back at neutral, at rest,
+    when it ends (a washout's end, not a parked cabin); end = "rest" leaves it tilted."""
+    dt, n = 0.01, 1501
+    t = np.arange(n) * dt
+    u = _u(n, fx=np.where(t > 3.0, 1.0, 0.0))
+    lim = default_limits()
+    c = offline_optimum(u, dt, lim, VES).cabin
+    assert np.max(np.abs(c.pose[-1])) < 1e-6 and np.max(np.abs(c.vel[-1])) < 1e-6
+    parked = offline_optimum(u, dt, lim, VES, OfflineConfig(end="rest")).cabin
+    assert parked.pose[-1, 4] > 0.05  # the sustained tilt, asin(1 / g)
+    with pytest.raises(ConfigError, match="end"):
+        OfflineConfig(end="home")
 
 
 def _doublet(n, dt, amp=0.05):
@@ -66,7 +81,7 @@ def _doublet(n, dt, amp=0.05):
 def test_rate_pulse_is_reproduced_and_judged_like_an_algorithm():
     dt, n = 0.01, 1001
     u = _u(n, q=_doublet(n, dt), r=_doublet(n, dt))
-    opt = offline_optimum(u, dt, WIDE, VES)
+    opt = offline_optimum(u, dt, WIDE, VES, OfflineConfig(end="rest"))  # tracking only
     # yaw is free; the pitch pulse tilts gravity into fx, which surge travel cancels to within
     # what the cost trades
     for j, floor in ((4, 0.995), (5, 0.9999)):

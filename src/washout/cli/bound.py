@@ -22,7 +22,7 @@ def register(sub) -> None:
         "--params",
         metavar="FILE",
         help="TOML with an [offline] table: step, gain, weights (6 numbers or a table by axis), "
-        "margin, free_offset, iterations, joint_constraints, joint_margin",
+        "margin, free_offset, iterations, joint_constraints, joint_margin, end (neutral | rest)",
     )
     add_chain_args(p, out_default="out/bound")
     p.set_defaults(func=main)

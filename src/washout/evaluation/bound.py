@@ -64,7 +64,7 @@ from ..motion import CabinTrajectory
 from ..perception.vestibular import AXES, VestibularModel
 from ..platform.limits import PlatformLimits
 from ..units import G_MPS2
-from ..validation import boolean, check, check_keys, int_, num, validated
+from ..validation import boolean, check, check_keys, int_, num, one_of, validated
 
 
 def _per_axis(value: Any, where: str) -> tuple:
@@ -121,6 +121,10 @@ class OfflineConfig:
         counts what the actuators could not follow).
     joint_margin : float
         Fraction of each actuator limit kept free (default 0.1).
+    end : {"neutral", "rest"}
+        Where the motion ends: at rest at neutral (default: a replayed or recorded result leaves
+        the cabin where a washout leaves it), or at rest anywhere in the envelope ("rest": the
+        bound without that demand; docs/fidelity.md's table was computed so).
     """
 
     step: float = field(default=0.05, metadata=num(positive=True, hi=1.0))
@@ -131,6 +135,9 @@ class OfflineConfig:
     iterations: int = field(default=6, metadata=int_(lo=1, hi=50))
     joint_constraints: bool = field(default=False, metadata=check(boolean))
     joint_margin: float = field(default=0.1, metadata=num(nonnegative=True, hi=0.9))
+    end: str = field(
+        default="neutral", metadata=check(lambda v, where: one_of(v, ("neutral", "rest"), where))
+    )
 
     @classmethod
     def from_dict(cls, d: Mapping, base: OfflineConfig | None = None) -> OfflineConfig:
@@ -414,13 +421,15 @@ def offline_optimum(
         add(r, idx(oV, 6, kk, jj), -1.0)
         add(r, idx(oA, 6, kk, jj), -h / 2)
         add(r, idx(oA, 6, kk + 1, jj), -h / 2)
-        # starts and ends at rest (speed and acceleration zero; the poses free), as the
-        # platform's drive of a finished run brings the cabin to rest
+        # starts at rest (speed and acceleration zero, the pose free: a settled start) and ends
+        # at rest, at neutral unless end = "rest"
         r = eq_rows(24, np.zeros(24))
         add(r[:6], idx(oV, 6, 0, J), 1.0)
         add(r[6:12], idx(oA, 6, 0, J), 1.0)
         add(r[12:18], idx(oV, 6, m - 1, J), 1.0)
         add(r[18:], idx(oA, 6, m - 1, J), 1.0)
+        if cfg.end == "neutral":
+            add(eq_rows(6, np.zeros(6)), idx(oP, 6, m - 1, J), 1.0)
 
         # the vestibular input U_k = U0 + Ja a + Je e + Jd de, as (cols, coefs) per component
         const, Ja, Je, Jd = lin
