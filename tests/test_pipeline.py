@@ -3,8 +3,11 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
-from washout.evaluation import false_cue_mask, perception_metrics
+from washout.evaluation import false_cue_mask, felt_cue_fraction, felt_cue_mask, perception_metrics
 from washout.motion import CabinTrajectory
 from washout.perception import telban_cardullo
 from washout.pipeline import Pipeline, run_chain
@@ -50,7 +53,15 @@ def test_metrics_json_safe_and_complete():
     res = run_chain(make_trace("surge_step"))
     d = json.loads(json.dumps(res.metrics.to_dict(), allow_nan=False))
     for axis in ("fx", "fy", "fz", "p", "q", "r"):
-        assert set(d["perception"][axis]) >= {"rmse", "correlation", "max_abs_error", "false_cue_fraction", "iae"}
+        assert set(d["perception"][axis]) >= {
+            "rmse",
+            "correlation",
+            "max_abs_error",
+            "false_cue_fraction",
+            "felt_cue_fraction",
+            "aircraft_cue_fraction",
+            "iae",
+        }
     for dof in ("x", "y", "z", "roll", "pitch", "yaw"):
         assert set(d["platform"][dof]) >= {"max_abs", "max_abs_velocity", "max_abs_acceleration"}
     assert d["perception"]["fy"]["correlation"] is None  # no sway signal: undefined, not NaN
@@ -65,6 +76,14 @@ def test_identical_motion_scores_perfectly():
     m = perception_metrics(tr.t, s, s, ves)
     assert m["p"]["rmse"] == 0 and m["p"]["correlation"] == pytest.approx(1.0)
     assert m["p"]["false_cue_fraction"] == 0
+    # the roll sine is felt in the aircraft, and every felt sample is felt in the simulator
+    assert m["p"]["aircraft_cue_fraction"] > 0.1 and m["p"]["felt_cue_fraction"] == 1.0
+    # no motion: nothing the aircraft pilot feels is felt
+    rest = ves.sense(np.tile([0.0, 0.0, -9.81], (tr.n, 1)), np.zeros((tr.n, 3)), tr.dt)
+    m0 = perception_metrics(tr.t, s, rest, ves)
+    assert m0["p"]["felt_cue_fraction"] == 0.0 and m0["p"]["false_cue_fraction"] == 0.0
+    # the sway the aircraft never feels has no felt-cue fraction (no cue to reproduce)
+    assert m0["fx"]["aircraft_cue_fraction"] == 0.0 and np.isnan(m0["fx"]["felt_cue_fraction"])
 
 
 def test_false_cue_definition():
@@ -73,6 +92,28 @@ def test_false_cue_definition():
     sim = np.array([1.5, 1.5, -1.5, -1.5, 0.5])
     # felt with aircraft below threshold; right; opposite sign; right; not felt
     assert false_cue_mask(sim, ac, th).tolist() == [True, False, True, False, False]
+    # felt in the aircraft: samples 1, 2, 3; felt in the simulator with its sign: 1 and 3
+    assert felt_cue_mask(sim, ac, th).tolist() == [False, True, False, True, False]
+    assert felt_cue_fraction(sim, ac, th) == pytest.approx(2 / 3)
+    assert np.isnan(felt_cue_fraction(sim, np.zeros(5), th))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arrays(float, 40, elements=st.floats(-5, 5)),
+    arrays(float, 40, elements=st.floats(-5, 5)),
+    st.floats(0.05, 3.0),
+)
+def test_felt_and_false_cues_partition_the_simulator_cues(ac, sim, th):
+    """Every simulator sample felt (|sim| > th) is either the aircraft's cue, felt right, or a
+    false cue; never both. The felt fraction is a fraction of the aircraft's felt samples."""
+    felt, false = felt_cue_mask(sim, ac, th), false_cue_mask(sim, ac, th)
+    assert not np.any(felt & false)
+    assert np.array_equal(felt | false, np.abs(sim) > th)
+    frac = felt_cue_fraction(sim, ac, th)
+    n = np.count_nonzero(np.abs(ac) > th)
+    assert (np.isnan(frac) and n == 0) or (0.0 <= frac <= 1.0 and frac * n == pytest.approx(np.count_nonzero(felt)))
+    assert felt_cue_fraction(ac, ac, th) in (1.0,) or n == 0
 
 
 def test_envelope_violation_detected():

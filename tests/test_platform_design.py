@@ -72,6 +72,33 @@ def test_a_changed_design_or_platform_is_a_new_key(cache, hexapod):
     assert k != design_key("classical", get_platform("irb7600"), SPEC)
 
 
+def test_a_run_with_another_scaling_gets_the_design_sized_for_it(cache, hexapod):
+    """The input scaling is part of the design: the default scaling keeps the default key (the
+    packaged designs stay valid), another scaling has its own design, sized for its inputs."""
+    weak = Scaling().with_cue_gain(0.5)
+    k = design_key("classical", hexapod, SPEC)
+    assert design_key("classical", hexapod, DesignSpec(("surge_step",), 0.7, Scaling())) == k
+    weak_spec = DesignSpec(("surge_step",), 0.7, weak)
+    assert design_key("classical", hexapod, weak_spec) != k
+    with pytest.raises(ConfigError, match="Scaling"):
+        DesignSpec(("surge_step",), 0.7, "paper")
+    default_path, weak_path = _design(hexapod, []), _design(hexapod, [], weak_spec)
+    assert default_path != weak_path and "cue_gain" not in weak_path.read_text()
+    assert '"fx": {"kind": "linear", "gain": 0.25' in weak_path.read_text()  # recorded in the file
+    tr = make_trace("surge_step")
+    U = weak(cueing_input(tr.f, tr.w))
+    use = {}
+    for name, path in (("default", default_path), ("weak", weak_path)):
+        cue = make_cueing("classical", tr.dt, path)
+        cue.reset(U[0])
+        use[name] = envelope_use(cue.run(U, tr.t), hexapod.envelope())[0]
+    # run with the weak inputs, the design for them uses the envelope up to the target
+    assert use["weak"] == pytest.approx(0.7, abs=0.05) and use["default"] < use["weak"] - 0.05
+    # resolve_params (what `washout run --platform NAME --scaling FILE` calls): the default
+    # scaling gets the default design
+    assert resolve_params("classical", None, hexapod, scaling=Scaling()) == platform_params("classical", hexapod)
+
+
 def test_the_key_does_not_depend_on_where_the_model_file_lies(tmp_path):
     """A clone or an installed wheel elsewhere finds the packaged designs (same numbers, same key)."""
     import shutil

@@ -181,3 +181,35 @@ def test_default_never_amplifies(x1, x2, axis):
     if x1 != x2:
         assert abs(y2 - y1) <= abs(x2 - x1) * (1 + 1e-9) + 1e-12
     assert float(a.slope(x1)) <= 1.0 + 1e-12
+
+
+@given(
+    st.floats(-1e4, 1e4), st.integers(0, 5), st.sampled_from(["default", "paper"]), st.floats(0.01, 1.0)
+)
+def test_cue_gain_scales_every_axis_output(x, axis, preset, k):
+    """cue_gain = k is the base law times k, at every input, on every axis (so it never
+    amplifies what the base does not)."""
+    base = Scaling.preset(preset)
+    scaled = Scaling.from_dict({"preset": preset, "cue_gain": k})
+    assert float(scaled.axes[axis](x)) == pytest.approx(k * float(base.axes[axis](x)), rel=1e-9, abs=1e-12)
+    if preset == "default":
+        assert scaled.amplifies() == []
+
+
+def test_cue_gain_config_and_errors(tmp_path):
+    s = Scaling.from_dict({"cue_gain": 0.25, "fx": {"kind": "linear", "gain": 0.4, "limit": 2.0}})
+    assert s.axes[0] == LinearScaling(0.1, 0.5)  # after the axis table
+    assert s.axes[3] == CubicScaling(3.14, 1.57 * 0.25, 0.785 * 0.25, 0.1 * 0.25)
+    assert Scaling.from_dict(s.to_dict()) == s  # the scaled laws round-trip without the key
+    assert Scaling().with_cue_gain(1.0) == Scaling()
+    p = tmp_path / "weak.toml"
+    p.write_text("[scaling]\ncue_gain = 0.5\n")
+    assert Scaling.load(p) == Scaling().with_cue_gain(0.5)
+    for bad in (0.0, 1.5, -0.1, "half", True, float("nan")):
+        with pytest.raises(ConfigError, match="cue_gain"):
+            Scaling.from_dict({"cue_gain": bad})
+    with pytest.raises(ConfigError, match="axis r .*kind 'none'"):
+        Scaling.from_dict({"cue_gain": 0.5, "r": {"kind": "none"}})
+    p.write_text("[scaling]\ncue_gain = 2\n")
+    with pytest.raises(ConfigError, match="weak.toml"):
+        Scaling.load(p)

@@ -163,3 +163,29 @@ def test_design_for_another_scaling_is_sized_for_it(tmp_path, capsys):
         use[name] = envelope_use(cue.run(U, tr.t), env)[0]
     assert use["weak"] == pytest.approx(0.75, abs=0.05)
     assert use["default"] < use["weak"] - 0.05
+
+
+def test_weaker_cue_gain_lowers_the_optimal_floor_and_still_uses_the_envelope():
+    """A cue gain k makes every input k times smaller: the boldest factor falls by k^2 (0.1 for
+    the default and for a stronger scaling), and the sizing still reaches the target use,
+    which the fixed floor of 0.1 could not (use 0.08 on this flight)."""
+    from washout.cueing import cueing_input
+    from washout.cueing.sizing import OPTIMAL_FACTOR_RANGE, factor_floor
+    from washout.scaling import Scaling
+
+    tr = make_trace("surge_step")
+    floor = OPTIMAL_FACTOR_RANGE[0]
+    assert factor_floor([tr], Scaling()) == pytest.approx([floor] * 4)
+    assert factor_floor([tr], Scaling.preset("paper")) == pytest.approx([floor] * 4)
+    weak = Scaling().with_cue_gain(0.1)
+    low = factor_floor([tr], weak)
+    # surge/pitch carries the flight: its inputs are 0.1 times the default's
+    assert low[0] == pytest.approx(floor * 0.01, rel=1e-9)
+    env = _env(0.5)
+    res = size_optimal(env, [tr], target=0.7, iters=10, scaling=weak)
+    assert res.factor["surge_pitch"] < floor
+    assert 0.6 < res.use["surge_step"] <= 0.7 + 1e-9, res.use
+    cue = make_cueing("optimal", tr.dt, params={"optimal": res.config.to_dict()})
+    U = weak(cueing_input(tr.f, tr.w))
+    cue.reset(U[0])
+    assert envelope_use(cue.run(U, tr.t), env)[0] == pytest.approx(res.use["surge_step"], rel=1e-6)

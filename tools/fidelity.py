@@ -5,7 +5,12 @@ pilot senses with what the aircraft pilot senses (fx fy fz p q r, after the vest
 from the motion the platform actually achieved), the perception RMSE as a fraction of that of a
 simulator that does not move (< 1: better than no motion), the largest envelope use of the
 commanded cabin motion (position, speed, acceleration against ``platform.envelope()``) and the
-number of samples on which the platform's safety filter had to intervene. Targets (issue 13, on
+number of samples on which the platform's safety filter had to intervene, and the felt-cue
+fraction per axis (of the samples on which the aircraft pilot feels a cue on that axis, the
+share on which the simulator pilot feels it too, with its sign: cues a pilot can feel; "-"
+where the aircraft pilot feels nothing on that axis). A table per flight gives the share of the
+flight on which the aircraft pilot feels a cue on each axis (where it is near 0, that axis's
+correlation judges motion no pilot feels). Targets (issue 13, on
 flights the design never saw): fx >= .90, fy >= .85, fz >= .60, p >= .50, q >= .60, r >= .90,
 RMSE below no motion, no safety intervention.
 
@@ -83,12 +88,11 @@ def role_of(label: str) -> str:
     return "train" if label in TRAINING else "held-out"
 
 
-def no_motion_rmse(trace, ves) -> dict:
-    """Per-axis perception RMSE of a simulator that does not move."""
+def no_motion(trace, ves) -> dict:
+    """Per-axis perception metrics of a simulator that does not move."""
     sensed = ves.sense(trace.f, trace.w, trace.dt)
     rest = ves.sense(np.tile([0.0, 0.0, -9.81], (trace.n, 1)), np.zeros((trace.n, 3)), trace.dt)
-    m = perception_metrics(trace.t, sensed, rest, ves)
-    return {a: m[a]["rmse"] for a in AXES}
+    return perception_metrics(trace.t, sensed, rest, ves)
 
 
 def safety_count(res) -> int:
@@ -97,9 +101,8 @@ def safety_count(res) -> int:
 
 
 def run_one(tr, plat, platform, cue, args, scaling, ves, tuned):
-    """One row: (correlations, RMSE ratios, envelope use, safety samples) or None (skipped)."""
-    if cue == "none":
-        return [math.nan] * 6, [1.0] * 6, 0.0, 0
+    """One row: (correlations, RMSE, envelope use, safety samples, felt-cue fractions) or None
+    (skipped); ``none`` is handled by the caller."""
     if cue == "offline":  # the offline optimum: not an algorithm, the flight known in advance
         from washout.evaluation.bound import offline_optimum
 
@@ -113,7 +116,9 @@ def run_one(tr, plat, platform, cue, args, scaling, ves, tuned):
             return None
     m = res.metrics.perception
     cor = [m[a]["correlation"] for a in AXES]
-    return cor, [m[a]["rmse"] for a in AXES], envelope_use(res.cabin, platform.envelope())[0], safety_count(res)
+    felt = [m[a]["felt_cue_fraction"] for a in AXES]
+    use = envelope_use(res.cabin, platform.envelope())[0]
+    return cor, [m[a]["rmse"] for a in AXES], use, safety_count(res), felt
 
 
 def _run_algorithm(tr, plat, platform, cue, args, scaling, ves, tuned):
@@ -123,7 +128,7 @@ def _run_algorithm(tr, plat, platform, cue, args, scaling, ves, tuned):
         params = tuned.get(plat)
         if params is None:
             return None
-    params = resolve_params(cue, params, platform, unsized=args.design == "unsized")
+    params = resolve_params(cue, params, platform, unsized=args.design == "unsized", scaling=scaling)
     pipe = Pipeline(tr.dt, cue, scaling=scaling, vestibular=ves, platform=platform, params=params)
     if args.settled == "no":
         _force_rest(pipe)
@@ -169,32 +174,48 @@ def main(argv=None) -> int:
     head = f"scaling: {args.scaling}; vestibular: {ves.name}; settled start: {args.settled}; design: {args.design}"
     print(head)
     print(f"{'flight':15s} {'role':8s} {'platform':8s} {'cueing':9s} " + " ".join(f"{a:>5s}" for a in AXES)
-          + "  | RMSE / no-motion " + " ".join(f"{a:>5s}" for a in AXES) + " |  use | safety")
+          + "  | RMSE / no-motion " + " ".join(f"{a:>5s}" for a in AXES) + " |  use | safety"
+          + " | felt " + " ".join(f"{a:>4s}" for a in AXES))
     print(f"{'target':43s} " + " ".join(f"{TARGETS[a]:5.2f}" for a in AXES))
     md = [
         "| flight | role | platform | cueing | " + " | ".join(f"corr {a}" for a in AXES) + " | "
-        + " | ".join(f"RMSE {a}" for a in AXES) + " | envelope use | safety samples |",
-        "|" + " --- |" * 18,
+        + " | ".join(f"RMSE {a}" for a in AXES) + " | envelope use | safety samples | "
+        + " | ".join(f"felt {a}" for a in AXES) + " |",
+        "|" + " --- |" * 24,
     ]
+    felt_md = ["| flight | " + " | ".join(AXES) + " |", "|" + " --- |" * 7]
     for spec in args.flights:
         tr, label = load_flight(spec)
-        still = no_motion_rmse(tr, ves)
+        nm = no_motion(tr, ves)
+        still = {a: nm[a]["rmse"] for a in AXES}
+        share = [nm[a]["aircraft_cue_fraction"] for a in AXES]
+        print(f"{label}: the aircraft pilot feels a cue on " + ", ".join(
+            f"{a} {100 * x:.0f} %" for a, x in zip(AXES, share)) + " of the flight")
+        felt_md.append(f"| {label} | " + " | ".join(f"{100 * x:.0f} %" for x in share) + " |")
         for plat in args.platforms:
             platform = get_platform(plat)
             for cue in args.cueing:
                 t0 = time.perf_counter()
-                row = run_one(tr, plat, platform, cue, args, scaling, ves, tuned)
+                if cue == "none":  # correlation undefined, RMSE ratio 1 by definition
+                    row = [math.nan] * 6, [1.0] * 6, 0.0, 0, [nm[a]["felt_cue_fraction"] for a in AXES]
+                else:
+                    row = run_one(tr, plat, platform, cue, args, scaling, ves, tuned)
                 if row is None:
                     continue
-                cor, rmse, use, saf = row
+                cor, rmse, use, saf, felt = row
                 rat = [r / still[a] if still[a] > 0 else math.nan for r, a in zip(rmse, AXES)] if cue != "none" else rmse
                 print(f"{label:15s} {role_of(label):8s} {plat:8s} {cue:9s} " + " ".join(_f(c) for c in cor)
                       + "  |                  " + " ".join(_f(r) for r in rat)
-                      + f" | {use:4.2f} | {saf}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+                      + f" | {use:4.2f} | {saf:6d} | felt " + " ".join(_p(x) for x in felt)
+                      + f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
                 md.append(f"| {label} | {role_of(label)} | {plat} | {cue} | " + " | ".join(_m(c) for c in cor)
-                          + " | " + " | ".join(_m(r) for r in rat) + f" | {use:.2f} | {saf} of {tr.n} |")
+                          + " | " + " | ".join(_m(r) for r in rat) + f" | {use:.2f} | {saf} of {tr.n} | "
+                          + " | ".join(_m(x) for x in felt) + " |")
     if args.markdown:
-        Path(args.markdown).write_text(f"{head}\n\n" + "\n".join(md) + "\n")
+        Path(args.markdown).write_text(
+            f"{head}\n\n" + "\n".join(md) + "\n\nShare of each flight on which the aircraft pilot feels a cue:\n\n"
+            + "\n".join(felt_md) + "\n"
+        )
         print(f"wrote {args.markdown}")
     return 0
 
@@ -212,6 +233,10 @@ def _force_rest(pipe) -> None:
 
 def _f(x) -> str:
     return "  nan" if x is None or not math.isfinite(x) else f"{x:5.2f}"
+
+
+def _p(x) -> str:
+    return "   -" if x is None or not math.isfinite(x) else f"{x:4.2f}"
 
 
 def _m(x) -> str:

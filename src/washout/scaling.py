@@ -32,6 +32,13 @@ Configuration (a TOML ``[scaling]`` table or a mapping; frozen, validated, unkno
 
 An axis table without ``kind`` keeps the base axis's law (or takes the law its keys name),
 merging key by key.
+
+``cue_gain = k`` (in (0, 1]) multiplies every axis's output by k after the axis tables
+(:meth:`Scaling.with_cue_gain`: a cubic's x_zmax, s0 and s1, a linear law's gain and limit; an
+axis of kind ``none`` has no output scale and is refused). It is the one knob of the trade
+between the size of the cues and their shape (docs/fidelity.md, "Correlation against felt
+cues"): correlation does not depend on the size of a cue, so a smaller gain lets a platform
+design follow more of the slow motion inside the same envelope, while the pilot feels less.
 """
 
 from __future__ import annotations
@@ -365,13 +372,40 @@ class Scaling:
             return cls.preset(d)
         if not isinstance(d, Mapping):
             raise ConfigError(f"scaling must be a preset name or a table, got {d!r}")
-        check_keys(d, sorted(set(AXES) | {"enabled", "preset"}), "scaling")
+        check_keys(d, sorted(set(AXES) | {"enabled", "preset", "cue_gain"}), "scaling")
         base = cls.preset(d.get("preset", "default"))
         axes = [
             (_axis_from_dict(ax, d[ax], base.axes[i]) if ax in d else base.axes[i])
             for i, ax in enumerate(AXES)
         ]
-        return cls(tuple(axes), d.get("enabled", True))
+        out = cls(tuple(axes), d.get("enabled", True))
+        return out.with_cue_gain(d["cue_gain"]) if "cue_gain" in d else out
+
+    def with_cue_gain(self, gain: float) -> Scaling:
+        """This scaling with every axis's output multiplied by ``gain`` in (0, 1] (module docstring).
+
+        Raises
+        ------
+        ConfigError
+            ``gain`` not a number in (0, 1], or an axis of kind ``none`` (no output scale).
+        """
+        from .validation import number
+
+        g = number(gain, "scaling.cue_gain (in (0, 1]: it never amplifies)", positive=True, hi=1.0)
+        axes: list[AxisScaling] = []
+        for name, a in zip(AXES, self.axes):
+            if isinstance(a, CubicScaling):
+                axes.append(CubicScaling(a.x_amax, a.x_zmax * g, a.s0 * g, a.s1 * g))
+            elif isinstance(a, LinearScaling):
+                axes.append(LinearScaling(a.gain * g, a.limit * g))
+            elif g != 1.0:
+                raise ConfigError(
+                    f"scaling.cue_gain cannot scale axis {name} (kind 'none' has no output scale); "
+                    f'give it a linear law, e.g. {name} = {{kind = "linear", gain = 1.0, limit = 10.0}}'
+                )
+            else:
+                axes.append(a)
+        return type(self)(tuple(axes), self.enabled)
 
     @classmethod
     def load(cls, spec: str | Path | Mapping | None) -> Scaling:

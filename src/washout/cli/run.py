@@ -102,7 +102,9 @@ def add_chain_args(p, out_default: str = DEFAULT_OUT) -> None:
         metavar="PRESET|FILE",
         default="default",
         help="scaling per axis: 'default' (never amplifies), 'paper' (the paper's cubics), 'none', "
-        "or a TOML file with a [scaling] table (docs/fidelity.md)",
+        "or a TOML file with a [scaling] table, e.g. cue_gain = 0.5 (docs/fidelity.md); washout run with --platform "
+        "and no --params, the classical or optimal washout is the design sized for this scaling "
+        "(computed once and cached)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--out", default=out_default, metavar="DIR", help=f"output folder (default {out_default})")
@@ -229,12 +231,13 @@ def write_results(
 
         for span in limited_windows(res.platform_run.t, res.platform_run.flags, res.cabin, pipe.limits):
             print(f"    limited {span}")
-    print("  axis  rmse        corr    false-cue")
+    print("  axis  rmse        corr    false-cue  felt (of the aircraft's cues)")
     for ax in AXES:
         d = m.perception[ax]
-        c = d["correlation"]
+        c, felt = d["correlation"], d["felt_cue_fraction"]
         print(
             f"  {ax:<4}  {d['rmse']:<10.4g}  {'  n/a ' if c != c else f'{c:+.3f}'}  {d['false_cue_fraction']:.3f}"
+            f"      {'n/a (none felt)' if felt != felt else f'{felt:.3f}'}"
         )
     print(f"  wrote {out}/ ({time.perf_counter() - t0:.1f} s)")
 
@@ -249,7 +252,12 @@ def main(args: argparse.Namespace) -> int:
     from ..cueing.platform_design import resolve_params
 
     params = resolve_params(
-        args.cueing, args.params, platform, notice=_progress, unsized=getattr(args, "unsized", False)
+        args.cueing,
+        args.params,
+        platform,
+        notice=_progress,
+        unsized=getattr(args, "unsized", False),
+        scaling=scaling,
     )
     if getattr(args, "preview", False):
         if args.cueing != "mpc":

@@ -9,7 +9,8 @@ Sizing takes from 10 s (classical) to a few minutes (optimal), so the result is 
 
 - the key is a SHA-256 of the algorithm, the platform's name, its model numbers
   (``Platform.fingerprint()``), its envelope, the design configuration (training flights,
-  target use, base parameters) and the washout version, so a changed model, envelope, design
+  target use, base parameters, and the input scaling when it is not the default: a run with
+  ``--scaling FILE`` gets the design sized for that scaling) and the washout version, so a changed model, envelope, design
   or release never reuses an old file; the key is also written into the file and checked
   when it is read;
 - the file is written atomically (a temporary file in the same folder, then ``os.replace``);
@@ -63,12 +64,16 @@ class DesignSpec:
         Training flights (:func:`washout.cueing.sizing.training_traces` specs).
     target : float
         Largest envelope use the sizing aims at, in (0, 1].
+    scaling : Scaling, optional
+        The scaling of the cueing input the design is sized for (None: the default scaling).
     """
 
     scenarios: tuple = ()
     target: float = 0.75
+    scaling: Any = None
 
     def __post_init__(self) -> None:
+        from ..scaling import Scaling
         from .sizing import TRAINING
 
         sc = tuple(str(s) for s in (self.scenarios or TRAINING))
@@ -76,7 +81,12 @@ class DesignSpec:
             isinstance(self.target, (int, float)) and 0 < self.target <= 1
         ):
             raise ConfigError(f"design target use must be in (0, 1], got {self.target!r}")
-        set_fields(self, scenarios=sc, target=float(self.target))
+        scaling = self.scaling
+        if scaling is not None and not isinstance(scaling, Scaling):
+            raise ConfigError(f"design scaling must be a Scaling, got {scaling!r}")
+        if scaling == Scaling():  # the default: the same design (and key) as no scaling given
+            scaling = None
+        set_fields(self, scenarios=sc, target=float(self.target), scaling=scaling)
 
 
 def design_dir() -> Path:
@@ -113,6 +123,8 @@ def design_key(algorithm: str, platform: Any, spec: DesignSpec | None = None) ->
         "base": _base_config(algorithm),
         "version": __version__,
     }
+    if spec.scaling is not None:  # absent for the default scaling: those keys are unchanged
+        doc["scaling"] = spec.scaling.to_dict()
     h.update(json.dumps(doc, sort_keys=True, default=repr).encode())
     return h.hexdigest()
 
@@ -148,16 +160,21 @@ def _compute(algorithm: str, platform: Any, spec: DesignSpec, key: str) -> str:
     env = platform.envelope()
     traces = training_traces(spec.scenarios)
     if algorithm == "classical":
-        sized = size_classical(env, traces, target=spec.target)
+        sized = size_classical(env, traces, target=spec.target, scaling=spec.scaling)
+        for_scaling = (
+            f"for the input scaling {json.dumps(spec.scaling.to_dict())}\n"
+            if spec.scaling is not None
+            else ""
+        )
         header = (
             f"classical washout sized to {platform.name}'s envelope on {', '.join(spec.scenarios)} "
-            f"(target use {spec.target:g}); largest use {max(sized.use.values()):.2f}\n"
+            f"(target use {spec.target:g}); largest use {max(sized.use.values()):.2f}\n{for_scaling}"
             f"factors: {json.dumps(dict(sized.factor))}\n{_KEY_LINE.lstrip('# ')}{key}"
         )
         return classical_toml(sized.config, header)
     from .sizing import platform_optimal
 
-    sized, steps = platform_optimal(env, traces, target=spec.target)
+    sized, steps = platform_optimal(env, traces, target=spec.target, scaling=spec.scaling)
     assert sized.design is not None
     coeffs = sized.design.reduced_coefficients()
     info = dict(coeffs.design)
@@ -165,6 +182,7 @@ def _compute(algorithm: str, platform: Any, spec: DesignSpec, key: str) -> str:
     info["platform_sizing"] = {
         "platform": platform.name,
         "scenarios": list(spec.scenarios),
+        **({"scaling": spec.scaling.to_dict()} if spec.scaling is not None else {}),
         **sized.to_dict(),
         **steps,
     }
@@ -269,12 +287,14 @@ def resolve_params(
     *,
     notice: Callable[[str], None] | None = None,
     unsized: bool = False,
+    scaling: Any = None,
 ) -> Any:
     """The parameters a run uses: ``params`` when given, else (a platform given, the algorithm
-    designed, ``unsized`` False) the platform design's file, else None (the defaults)."""
+    designed, ``unsized`` False) the platform design's file for the input ``scaling`` (None:
+    the default scaling), else None (the defaults)."""
     if params is not None or platform is None or unsized or algorithm not in DESIGNED:
         return params
-    return platform_params(algorithm, platform, notice=notice)
+    return platform_params(algorithm, platform, DesignSpec(scaling=scaling), notice=notice)
 
 
 def designed_names() -> Sequence[str]:

@@ -16,7 +16,8 @@ own envelope (``platform.envelope()``) in two steps:
    the cueing commands them) is ``target`` (default 0.75: inside the issue's 60-90 % of the
    binding limit). A group whose boldest factor stays below target keeps it (a DoF the flights
    barely move: classical 4x lower frequencies, optimal 10x lighter weights than the Bryson
-   rescale; bolder designs, sized on coordinated flights, ran away under held inputs those
+   rescale, for cueing inputs the size of the default scaling's (a weaker scaling lowers the
+   optimal floor with the square of its inputs' size: :func:`factor_floor`); bolder designs, sized on coordinated flights, ran away under held inputs those
    flights lack, such as a sustained side force); a group that
    cannot get under target even at the most conservative factor is reported above target.
 
@@ -190,14 +191,15 @@ def per_dof_use(traj, env, kinds: tuple = ("pose", "vel", "acc")) -> np.ndarray:
 
 
 def _bisect_groups(evaluate, groups, target, lo, hi, iters=14):
-    """Bisection in log k for every group at once.
+    """Bisection in log k for every group at once (``lo``: one boldest factor, or one per group).
 
     ``evaluate(k)`` (k: one factor per group) returns the use per DoF (6,), decreasing in each
     group's own factor; group g owns the DoFs ``groups[g]``. Returns the factors at which every
     group's use is at most ``target`` (``hi`` if even that is not enough: reported, not hidden).
     """
     ng = len(groups)
-    llo, lhi = np.full(ng, math.log(lo)), np.full(ng, math.log(hi))
+    llo = np.log(np.broadcast_to(np.asarray(lo, float), (ng,))).copy()
+    lhi = np.full(ng, math.log(hi))
     u_lo = evaluate(np.exp(llo))
     done = np.array([np.max(u_lo[list(g)]) <= target for g in groups])  # even the boldest fits
     for _ in range(iters):
@@ -510,6 +512,47 @@ def apply_tradeoff(config, choice: TradeoffChoice):
     )
 
 
+#: boldest and most conservative factor of the optimal washout's sizing on the r_* weights, for
+#: cueing inputs the size of the default scaling's (module docstring; :func:`factor_floor`)
+OPTIMAL_FACTOR_RANGE = (0.1, 1e5)
+
+
+def factor_floor(traces: Iterable, scaling) -> np.ndarray:
+    """The boldest sizing factor per channel (:data:`_CHANNEL_GROUPS` order) for ``scaling``.
+
+    :data:`OPTIMAL_FACTOR_RANGE`'s 0.1 holds for inputs the size of the default scaling's. A
+    weaker scaling (e.g. ``cue_gain``) makes the same filter move the cabin less, so the sizing
+    needs lighter weights to use the same envelope: the floor is lowered by the square of the
+    ratio rho of the RMS of the scaled inputs to the default scaling's over ``traces`` (the
+    largest ratio among the channel's inputs the flights move; rho capped at 1, so a stronger
+    scaling keeps 0.1; a channel the flights never move keeps 0.1).
+    An LQR whose input is scaled by rho and whose control weights by rho^2 moves the cabin by
+    the same amount for the same shape, so the floor stands for the same boldness.
+    """
+    from ..scaling import Scaling
+    from .base import cueing_input
+
+    ref = Scaling()
+    num = np.zeros(6)
+    den = np.zeros(6)
+    for tr in traces:
+        u = cueing_input(tr.f, tr.w)
+        num += np.sum(scaling(u) ** 2, axis=0)
+        den += np.sum(ref(u) ** 2, axis=0)
+    active = den > 0  # an input the flights never move says nothing about the scaling
+    rho = np.sqrt(num[active] / den[active])
+    rho_all = np.full(6, math.nan)
+    rho_all[active] = rho
+    out = []
+    for name in _CHANNEL_GROUPS:
+        # a channel's DoF indices are its input columns (x/fx 0, y/fy 1, z/fz 2, roll/p 3, ...)
+        vals = rho_all[list(_CHANNEL_GROUPS[name])]
+        vals = vals[np.isfinite(vals)]
+        r = min(1.0, float(np.max(vals))) if vals.size else 1.0
+        out.append(OPTIMAL_FACTOR_RANGE[0] * max(r, 1e-6) ** 2)
+    return np.array(out)
+
+
 def size_optimal(
     env, traces: Iterable, config=None, *, target: float = 0.75, scaling=None, iters: int = 14
 ) -> SizingResult:
@@ -559,7 +602,12 @@ def size_optimal(
 
     groups = list(_CHANNEL_GROUPS.values())
     k = _bisect_groups(
-        lambda k: np.max([u for u, _ in run(k)], axis=0), groups, target, 0.1, 1e5, iters=iters
+        lambda k: np.max([u for u, _ in run(k)], axis=0),
+        groups,
+        target,
+        factor_floor(traces, scaling),
+        OPTIMAL_FACTOR_RANGE[1],
+        iters=iters,
     )
     cfg = _scale_r(base, k)
     res = run(k)

@@ -1,7 +1,9 @@
 """Metrics: how far the simulator pilot's sensations are from the aircraft pilot's.
 
 Per sensed axis (fx, fy, fz, p, q, r): RMS and integrated absolute perception error, Pearson
-correlation, largest absolute error and the false-cue fraction. Per cabin DoF: largest
+correlation, largest absolute error, the false-cue fraction, and whether the cues the aircraft
+pilot feels are felt in the simulator (the felt-cue fraction, and the share of the flight on
+which the aircraft pilot feels anything on that axis). Per cabin DoF: largest
 displacement, velocity and acceleration, and whether the platform envelope held. And the
 reference paper's objective (eq. 19).
 
@@ -39,6 +41,25 @@ def false_cue_mask(sim: np.ndarray, ac: np.ndarray, threshold: float | np.ndarra
     """
     felt = np.abs(sim) > threshold
     return felt & ((np.abs(ac) <= threshold) | (np.sign(sim) != np.sign(ac)))
+
+
+def felt_cue_mask(sim: np.ndarray, ac: np.ndarray, threshold: float | np.ndarray) -> np.ndarray:
+    """Samples where the aircraft pilot's cue (|ac| > threshold) is felt in the simulator too:
+    |sim| > threshold with the aircraft's sign. The complement, within the aircraft's felt
+    samples, is the missed (or reversed) cue. ``threshold`` broadcasts as in
+    :func:`false_cue_mask`."""
+    return (np.abs(ac) > threshold) & (np.abs(sim) > threshold) & (np.sign(sim) == np.sign(ac))
+
+
+def felt_cue_fraction(sim: np.ndarray, ac: np.ndarray, threshold: float) -> float:
+    """Of the samples on which the aircraft pilot feels a cue on this axis, the fraction on which
+    the simulator pilot feels it too, with the same sign (:func:`felt_cue_mask`); NaN when the
+    aircraft pilot feels nothing on it (there is no cue to reproduce)."""
+    felt_ac = np.abs(ac) > threshold
+    n = int(np.count_nonzero(felt_ac))
+    if n == 0:
+        return math.nan
+    return float(np.count_nonzero(felt_cue_mask(sim, ac, threshold)) / n)
 
 
 @dataclass(frozen=True)
@@ -82,7 +103,20 @@ def sensed_deviation(sensed: np.ndarray, vestibular: VestibularModel, g: float =
 def perception_metrics(
     t: np.ndarray, sensed_ac: np.ndarray, sensed_sim: np.ndarray, vestibular: VestibularModel
 ) -> dict:
-    """Per-axis perception metrics (see module docstring)."""
+    """Per-axis perception metrics.
+
+    Returns
+    -------
+    dict
+        Per axis name (fx, fy, fz, p, q, r): ``rmse`` and ``max_abs_error`` (m/s^2 or rad/s,
+        sensed units), ``iae`` (their integral over time), ``correlation`` (Pearson; NaN where
+        an axis carries no signal), ``false_cue_fraction`` (:func:`false_cue_mask`, of all
+        samples), ``felt_cue_fraction`` (:func:`felt_cue_fraction`: of the samples where the
+        aircraft pilot feels a cue, NaN where there is none), ``aircraft_cue_fraction`` (the
+        share of samples on which the aircraft pilot feels a cue on that axis) and
+        ``threshold``. Specific force is compared as a deviation from 1 g at rest (module
+        docstring).
+    """
     dt = float(t[1] - t[0])
     ac = sensed_deviation(sensed_ac, vestibular)
     sim = sensed_deviation(sensed_sim, vestibular)
@@ -96,6 +130,8 @@ def perception_metrics(
             "correlation": _pearson(ac[:, i], sim[:, i]),
             "max_abs_error": float(np.max(np.abs(e))),
             "false_cue_fraction": float(np.mean(false_cue_mask(sim[:, i], ac[:, i], th))),
+            "felt_cue_fraction": felt_cue_fraction(sim[:, i], ac[:, i], th),
+            "aircraft_cue_fraction": float(np.mean(np.abs(ac[:, i]) > th)),
             "threshold": th,
         }
     return out
