@@ -392,3 +392,24 @@ def test_configuration_mistakes_exit_2(tmp_path, capsys):
         rc = main(["live", *args])
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1 and err[0].startswith("washout: error:"), (args, err)
+
+
+@pytest.mark.parametrize("cue", ["classical", "optimal"])
+def test_live_runs_the_platform_design_without_params(tmp_path, cue):
+    """`washout live --platform NAME` without --params drives the design sized for that platform,
+    as `washout run --platform NAME` does, not the placeholder-sized defaults; the log names it."""
+    from washout.cueing import make_cueing
+    from washout.cueing.platform_design import platform_params
+
+    said = []
+    ses = open_session(f"replay:{_trace_csv(tmp_path, seconds=0.5)}", "null", cueing=cue, platform="hexapod",
+                       log=said.append)
+    design = platform_params(cue, get_platform("hexapod"))
+    assert any(str(design) in line for line in said), said
+    sized = make_cueing(cue, 0.004, design).params()
+    assert ses.loop.pipe.cueing.params() == sized
+    assert sized != make_cueing(cue, 0.004).params()  # not the placeholder-sized defaults
+    # --params still wins
+    mine = open_session(f"replay:{_trace_csv(tmp_path, seconds=0.5)}", "null", cueing=cue, platform="hexapod",
+                        params=str(design))
+    assert mine.loop.pipe.cueing.params() == sized

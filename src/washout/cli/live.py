@@ -47,7 +47,11 @@ def register(subparsers) -> None:
         metavar="NAME",
         help="cueing algorithm: " + ", ".join(CUEING.names()) + " (default classical)",
     )
-    p.add_argument("--params", metavar="FILE", help="parameters of the cueing algorithm")
+    p.add_argument(
+        "--params",
+        metavar="FILE",
+        help="parameters of the cueing algorithm (default for classical and optimal: the design sized for --platform)",
+    )
     p.add_argument(
         "--platform",
         default="irb7600",

@@ -106,7 +106,9 @@ def open_session(
     source, sink : str
         ``KIND:ARGUMENT`` specifications (see :mod:`washout.live.sources`, :mod:`.sinks`).
     cueing, params : str, path or dict
-        Cueing algorithm name and parameters (:func:`washout.cueing.make_cueing`).
+        Cueing algorithm name and parameters (:func:`washout.cueing.make_cueing`). Without
+        ``params`` the classical and optimal washout are the design sized for ``platform``
+        (:func:`washout.cueing.platform_design.resolve_params`, cached; ``log`` names the file).
     platform : str
         ``"irb7600"`` or ``"hexapod"``.
     options : LiveOptions
@@ -148,6 +150,12 @@ def open_session(
     plat = get_platform(platform)
     snk = make_sink(sink, period, platform=plat, speed_ref=speed_ref)
     src = make_source(source, **(source_options or {}))
+    # without --params, the classical or optimal washout sized for this platform (as `washout
+    # run --platform NAME`), not the defaults sized for the placeholder envelope; after the
+    # source and sink, so that their mistakes are reported before a design is looked up
+    from ..cueing.platform_design import resolve_params
+
+    params = resolve_params(cueing, params, plat, notice=log)
     pipe = Pipeline(period, cueing, params=params, platform=plat)
     opts = options or LiveOptions()
     rec = Recorder(folder, plat.limits.names, period, snk.robot_clock) if folder is not None else None
