@@ -232,3 +232,27 @@ def test_platform_design_matches_the_pipeline_run(cache):
     b = Pipeline(tr.dt, "classical", platform=plat, params={"classical": cfg.to_dict()}).run(tr)
     np.testing.assert_array_equal(a.cabin.pose, b.cabin.pose)
     assert os.path.getsize(path) > 0
+
+
+def test_compare_and_omct_on_a_platform_use_its_designs(cache, tmp_path, capsys):
+    """`washout compare --platform` and `washout omct --platform` without --params run the
+    designs sized for the platform, as `washout run --platform` does (the file is named; the
+    OMCT records it as an input of its run folder)."""
+    import json
+
+    from washout.cli import main
+
+    plat = get_platform("hexapod")
+    assert main(["compare", "--platform", "hexapod", "--cueing", "classical,optimal", "--summary", "surge_step"]) == 0
+    err = capsys.readouterr().err
+    for alg in ("classical", "optimal"):
+        assert str(platform_params(alg, plat)) in err
+    out = tmp_path / "omct"
+    assert main(["omct", "--cueing", "classical", "--platform", "hexapod", "--frequencies", "1", "--tests", "pitch",
+                 "--settle", "3", "--workers", "1", "--no-plots", "--out", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["inputs"] == [str(platform_params("classical", plat))]
+    written = json.loads((out / "omct.json").read_text())["algorithms"][0]["parameters"]
+    sized = make_cueing("classical", 0.01, platform_params("classical", plat)).params()
+    assert written["hp_omega"] == pytest.approx(list(sized["hp_omega"]))
+    assert written["hp_omega"] != pytest.approx(list(ClassicalConfig().hp_omega))  # not the defaults

@@ -27,7 +27,11 @@ def register(sub) -> None:
         help="algorithms: none, optimal-reduced or any registered cueing algorithm "
         f"(default: {','.join(DEFAULT_ALGORITHMS)})",
     )
-    p.add_argument("--platform", metavar="NAME", help="drive the cabin through this platform model")
+    p.add_argument(
+        "--platform",
+        metavar="NAME",
+        help="drive the cabin through this platform model (classical and optimal: the designs sized for it)",
+    )
     p.add_argument(
         "--summary",
         action="store_true",
@@ -40,11 +44,16 @@ def main(args: argparse.Namespace) -> int:
     from ..comparison import DEFAULT_SCENARIOS, compare, comparison_markdown, summary_markdown
 
     platform = None
+    algorithms = [a.strip() for a in args.cueing.split(",") if a.strip()]
+    params = {}
     if args.platform:
+        from ..cueing.platform_design import DESIGNED, platform_params
         from ..platform import get_platform
+        from .run import _progress
 
         platform = get_platform(args.platform)
-    algorithms = [a.strip() for a in args.cueing.split(",") if a.strip()]
-    rows = compare(args.scenarios or list(DEFAULT_SCENARIOS), algorithms, platform=platform)
+        # the classical and optimal washout sized for the platform (as `washout run --platform NAME`)
+        params = {a: platform_params(a, platform, notice=_progress) for a in algorithms if a in DESIGNED}
+    rows = compare(args.scenarios or list(DEFAULT_SCENARIOS), algorithms, platform=platform, params=params)
     print(summary_markdown(rows) if args.summary else comparison_markdown(rows))
     return 0

@@ -127,17 +127,26 @@ def main(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers must be at least 1, got {args.workers}")
     cfg = OmctConfig(**kw)
+    scaling = Scaling(enabled=False) if args.no_scaling else None
     if args.platform:
+        from ..cueing.platform_design import resolve_params
         from ..platform import get_platform
 
-        get_platform(args.platform)  # a bad name fails here, before the work
+        plat = get_platform(args.platform)  # a bad name fails here, before the work
+        # without --params, the classical or optimal washout sized for the platform (as
+        # `washout run --platform NAME`); the design file is recorded as an input
+        from .run import _progress
+
+        params = [
+            resolve_params(n, p, plat, notice=_progress, scaling=scaling or Scaling())
+            for n, p in zip(names, params)
+        ]
     folder = RunFolder(
         args.out,
-        inputs=[p for p in params if p],
+        inputs=[str(p) for p in params if p],
         command="omct",
         info={"cueing": names, "platform": args.platform or "ideal"},
     )
-    scaling = Scaling(enabled=False) if args.no_scaling else None
     results = []
     for name, par in zip(names, params):
 
