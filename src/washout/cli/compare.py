@@ -47,13 +47,14 @@ def main(args: argparse.Namespace) -> int:
     algorithms = [a.strip() for a in args.cueing.split(",") if a.strip()]
     params = {}
     if args.platform:
-        from ..cueing.platform_design import DESIGNED, platform_params
+        from ..cueing.platform_design import resolve_params
         from ..platform import get_platform
         from .run import _progress
 
         platform = get_platform(args.platform)
         # the classical and optimal washout sized for the platform (as `washout run --platform NAME`)
-        params = {a: platform_params(a, platform, notice=_progress) for a in algorithms if a in DESIGNED}
+        params = {a: resolve_params(a, None, platform, notice=_progress) for a in algorithms}
+        params = {a: p for a, p in params.items() if p is not None}
     rows = compare(args.scenarios or list(DEFAULT_SCENARIOS), algorithms, platform=platform, params=params)
     print(summary_markdown(rows) if args.summary else comparison_markdown(rows))
     return 0

@@ -138,8 +138,7 @@ def main(args: argparse.Namespace) -> int:
         from .run import _progress
 
         params = [
-            resolve_params(n, p, plat, notice=_progress, scaling=scaling or Scaling())
-            for n, p in zip(names, params)
+            resolve_params(n, p, plat, notice=_progress, scaling=scaling) for n, p in zip(names, params)
         ]
     folder = RunFolder(
         args.out,

@@ -10,8 +10,8 @@ Sizing takes from 10 s (classical) to a few minutes (optimal), so the result is 
 - the key is a SHA-256 of the algorithm, the platform's name, its model numbers
   (``Platform.fingerprint()``), its envelope, the design configuration (training flights,
   target use, base parameters, and the input scaling when it is not the default: a run with
-  ``--scaling FILE`` gets the design sized for that scaling) and the washout version, so a changed model, envelope, design
-  or release never reuses an old file; the key is also written into the file and checked
+  ``--scaling FILE`` gets the design sized for that scaling) and the washout version, so a
+  changed model, envelope, design or release never reuses an old file; the key is also written into the file and checked
   when it is read;
 - the file is written atomically (a temporary file in the same folder, then ``os.replace``);
 - a file that cannot be read, or whose recorded key differs, is recomputed with a notice;

@@ -17,8 +17,9 @@ own envelope (``platform.envelope()``) in two steps:
    binding limit). A group whose boldest factor stays below target keeps it (a DoF the flights
    barely move: classical 4x lower frequencies, optimal 10x lighter weights than the Bryson
    rescale, for cueing inputs the size of the default scaling's (a weaker scaling lowers the
-   optimal floor with the square of its inputs' size: :func:`factor_floor`); bolder designs, sized on coordinated flights, ran away under held inputs those
-   flights lack, such as a sustained side force); a group that
+   optimal floor with the square of its inputs' size: :func:`factor_floor`); bolder designs,
+   sized on coordinated flights, ran away under held inputs those flights lack, such as a
+   sustained side force); a group that
    cannot get under target even at the most conservative factor is reported above target.
 
 The result records the factor, the use per flight and the binding limit. The envelope is the
@@ -539,17 +540,14 @@ def factor_floor(traces: Iterable, scaling) -> np.ndarray:
         u = cueing_input(tr.f, tr.w)
         num += np.sum(scaling(u) ** 2, axis=0)
         den += np.sum(ref(u) ** 2, axis=0)
-    active = den > 0  # an input the flights never move says nothing about the scaling
-    rho = np.sqrt(num[active] / den[active])
-    rho_all = np.full(6, math.nan)
-    rho_all[active] = rho
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = np.sqrt(num / den)  # nan where the flights never move an input: it says nothing
     out = []
-    for name in _CHANNEL_GROUPS:
+    for dofs in _CHANNEL_GROUPS.values():
         # a channel's DoF indices are its input columns (x/fx 0, y/fy 1, z/fz 2, roll/p 3, ...)
-        vals = rho_all[list(_CHANNEL_GROUPS[name])]
-        vals = vals[np.isfinite(vals)]
-        r = min(1.0, float(np.max(vals))) if vals.size else 1.0
-        out.append(OPTIMAL_FACTOR_RANGE[0] * max(r, 1e-6) ** 2)
+        r = rho[list(dofs)]
+        r = r[np.isfinite(r)]
+        out.append(OPTIMAL_FACTOR_RANGE[0] * (max(min(1.0, float(r.max())), 1e-6) ** 2 if r.size else 1.0))
     return np.array(out)
 
 
